@@ -72,6 +72,14 @@ impl Error {
 
     /// An input file that cannot be read: always the user's to fix (path, permissions).
     pub fn unreadable(path: &Path, source: &std::io::Error) -> Self {
+        if source.kind() == std::io::ErrorKind::InvalidData {
+            // `read_to_string` on a binary file: readable, but not the text the reader needs.
+            return Error::input(
+                path.display().to_string(),
+                "is not a text file (not valid UTF-8)",
+                "give the TOML/JSON text file itself (not a binary, compressed or re-encoded copy)",
+            );
+        }
         Error::input(
             path.display().to_string(),
             format!("cannot read the file ({source})"),

@@ -29,7 +29,7 @@ fn every_corpus_case_is_refused_cleanly() {
     let manifest = std::fs::read_to_string(corpus_dir().join("cases.toml")).unwrap();
     let cases: Cases = toml::from_str(&manifest).unwrap();
     assert!(
-        cases.case.len() >= 11,
+        cases.case.len() >= 100,
         "the corpus lost cases: {}",
         cases.case.len()
     );
@@ -47,6 +47,7 @@ fn every_corpus_case_is_refused_cleanly() {
                 a.replace("{file}", &input.display().to_string())
                     .replace("{out}", &out.display().to_string())
                     .replace("{dir}", &scratch.path().display().to_string())
+                    .replace("{corpus}", &corpus_dir().display().to_string())
             })
             .collect();
         let result = Command::new(env!("CARGO_BIN_EXE_aggfab"))

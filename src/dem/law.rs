@@ -100,7 +100,7 @@ impl ContactLaw {
                 f64::INFINITY,
                 ">= 0 N/m",
             ),
-            ("eta_n", self.eta_n, 0.0, 0.999, "in [0, 0.999]"),
+            ("eta_n", self.eta_n, 0.0, ETA_N_MAX, "in [0, 0.999]"),
             ("eta_t", self.eta_t, 0.0, 0.999, "in [0, 0.999]"),
             ("mu", self.mu, 0.0, 100.0, "in [0, 100]"),
             ("mu_wall", self.mu_wall, 0.0, 100.0, "in [0, 100]"),
@@ -119,6 +119,9 @@ impl ContactLaw {
         Ok(())
     }
 }
+
+/// Largest normal damping ratio accepted (ηn ≥ 1 has no bounce to define a restitution by).
+pub const ETA_N_MAX: f64 = 0.999;
 
 /// `e = exp(−π η / sqrt(1 − η²))`: the linear dashpot to `δ = 0` (SPEC §4).
 pub fn restitution_linear(eta: f64) -> f64 {
@@ -150,12 +153,14 @@ pub fn restitution_clamped(eta: f64) -> f64 {
 }
 
 /// The damping ratio whose floored-force bounce has restitution `e` (bisection; `0 < e ≤ 1`).
+/// Below `restitution_clamped(ETA_N_MAX)` ≈ 0.1355 no damping ratio reaches `e`: the answer is
+/// then `ETA_N_MAX` (scene profiles refuse such a restitution).
 pub fn eta_for_restitution_clamped(e: f64) -> f64 {
     if e >= 1.0 {
         return 0.0;
     }
     // restitution_clamped falls monotonically from 1 (η = 0) on [0, 0.999).
-    let (mut lo, mut hi) = (0.0f64, 0.999f64);
+    let (mut lo, mut hi) = (0.0f64, ETA_N_MAX);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if restitution_clamped(mid) > e {

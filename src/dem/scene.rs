@@ -9,7 +9,7 @@
 
 use super::body::BodyTemplate;
 use super::checkpoint::{self, Checkpoint};
-use super::law::{ContactLaw, eta_for_restitution_clamped};
+use super::law::{ContactLaw, ETA_N_MAX, eta_for_restitution_clamped, restitution_clamped};
 use super::packing::{self, Container, Packing, RunStats};
 use super::rotation::Quat;
 use super::sim::{BLOWUP_OVERLAP_FRACTION, Integrator, Sim, SimParams};
@@ -416,6 +416,18 @@ impl SceneConfig {
                 if !(e.is_finite() && e > 0.0 && e <= 1.0) {
                     return Err(bad("[contact] restitution", e, "in (0, 1]"));
                 }
+                // The floored (no-pull) dashpot cannot bounce less than at ηn = 0.999, the
+                // largest damping accepted: a lower restitution would silently become that one.
+                let e_min = restitution_clamped(ETA_N_MAX);
+                if e < e_min {
+                    return Err(Error::input(
+                        format!("{origin}: [contact] restitution"),
+                        format!(
+                            "{e} is below {e_min:.4}, the least restitution of the contact law (a dashpot that never pulls, at the largest damping eta_n = {ETA_N_MAX})"
+                        ),
+                        format!("give restitution >= {:.4}", (e_min * 1e4).ceil() / 1e4),
+                    ));
+                }
             }
             _ => {}
         }
@@ -670,20 +682,31 @@ pub fn time_step(cfg: &SceneConfig, spec: &BodySpec) -> Result<TimeStep> {
         * (1.0 - cfg.particles.polydispersity).powi(3);
     let law = cfg.law();
     let tcol = law.tcol_s(0.5 * mmin);
-    let dt_max = tcol * cfg.time.integrator.stable_tcol_fraction();
+    // SPEC's tcol grows as 1/sqrt(1 − ηn²) with the damping, but damping does not make an
+    // explicit step any more stable (the spring's frequency is unchanged and the dashpot adds
+    // its own limit): near ηn = 1 the damped tcol is 20× the undamped one and a step of tcol/5
+    // blows up (tests/robustness_extremes.rs). The limit is therefore taken from the undamped
+    // contact, which is never longer.
+    let tcol_undamped = ContactLaw { eta_n: 0.0, ..law }.tcol_s(0.5 * mmin);
+    let dt_max = tcol_undamped * cfg.time.integrator.stable_tcol_fraction();
     let dt = cfg.time.dt_s.unwrap_or(tcol / cfg.time.tcol_steps);
     if dt > dt_max {
         return Err(Error::input(
             "[time] dt_s",
             format!(
-                "{dt:.3e} s is above the stability limit {dt_max:.3e} s of {} (tcol = {tcol:.3e} s for the lightest pair; the limit is tcol × {:.3})",
+                "{dt:.3e} s is above the stability limit {dt_max:.3e} s of {} (tcol = {tcol:.3e} s for the lightest pair, {tcol_undamped:.3e} s undamped; the limit is the undamped tcol × {:.3})",
                 cfg.time.integrator.name(),
                 cfg.time.integrator.stable_tcol_fraction()
             ),
             format!(
-                "use dt_s <= {:.3e} s (SPEC: tcol/20 = {:.3e} s), or raise the particle mass / lower kn",
+                "use dt_s <= {:.3e} s (SPEC: tcol/20 = {:.3e} s{}), or raise the particle mass / lower kn",
                 dt_max,
-                tcol / 20.0
+                tcol / 20.0,
+                if tcol / 20.0 > dt_max {
+                    ", too long here: the damping stretches tcol"
+                } else {
+                    ""
+                }
             ),
         ));
     }

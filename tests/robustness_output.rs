@@ -1,0 +1,325 @@
+//! Output safety under SIGKILL (issue 7): runs are killed many times at random moments — and on
+//! purpose while the output is being written — and afterwards
+//! - the final output path holds either nothing, the previous complete file, or the complete new
+//!   one, byte for byte: never a partial or corrupt file;
+//! - any other file in the output directory is a hidden temporary `.<name>.aggfab-tmp-<pid>` of
+//!   `aggfab::output::write_atomic`, and the next complete run removes it;
+//! - inputs are byte-identical to what they were;
+//! - DEM checkpoints stay readable through every kill, and a chain of killed-and-resumed runs ends
+//!   bit-identical to an uninterrupted one (one kill: `tests/dem_cli.rs`,
+//!   `killed_and_resumed_run_is_bit_identical`).
+//!
+//! The moments come from a generator seeded by the clock; the seed is in every failure message.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn aggfab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_aggfab"))
+}
+
+/// SplitMix64: enough randomness for kill moments, no dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn from_clock() -> Rng {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap();
+        Rng(t.as_nanos() as u64)
+    }
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn run_ok(cmd: &mut Command) -> Duration {
+    let t0 = Instant::now();
+    let o = cmd.output().unwrap();
+    assert!(
+        o.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    t0.elapsed()
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Is `name` a temporary of `write_atomic` for the output `target`?
+fn is_temporary(name: &str, target: &str) -> bool {
+    name.strip_prefix(&format!(".{target}.aggfab-tmp-"))
+        .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// Checks the directory after a kill. `allowed` are the complete contents the output may have;
+/// `keep` are the other files that must be there unchanged (inputs). Returns whether a
+/// temporary of the output was left (the kill landed inside the write).
+fn check_after_kill(
+    dir: &Path,
+    target: &str,
+    allowed: &[&[u8]],
+    keep: &[(&str, &[u8])],
+    what: &str,
+) -> bool {
+    let mut temporary = false;
+    for name in names(dir) {
+        if name == target {
+            let got = std::fs::read(dir.join(&name)).unwrap();
+            assert!(
+                allowed.iter().any(|a| *a == got.as_slice()),
+                "{what}: {target} is neither the previous nor the complete new output ({} bytes)",
+                got.len()
+            );
+        } else if is_temporary(&name, target) {
+            temporary = true;
+        } else if let Some((_, bytes)) = keep.iter().find(|(n, _)| *n == name) {
+            assert!(
+                std::fs::read(dir.join(&name)).unwrap() == *bytes,
+                "{what}: the input {name} was modified"
+            );
+        } else {
+            panic!("{what}: unexpected file {name} in the output directory");
+        }
+    }
+    for (name, _) in keep {
+        assert!(dir.join(name).exists(), "{what}: the input {name} is gone");
+    }
+    temporary
+}
+
+fn kill(mut child: Child) -> bool {
+    let finished = child.try_wait().unwrap().is_some();
+    let _ = child.kill(); // SIGKILL on Unix
+    child.wait().unwrap();
+    !finished
+}
+
+/// Waits until a temporary of `target` appears in `dir` (the write has begun) or the child has
+/// exited; returns false in the second case.
+fn wait_for_temporary(child: &mut Child, dir: &Path, target: &str, limit: Duration) -> bool {
+    let t0 = Instant::now();
+    loop {
+        if names(dir).iter().any(|n| is_temporary(n, target)) {
+            return true;
+        }
+        if child.try_wait().unwrap().is_some() || t0.elapsed() > limit {
+            return false;
+        }
+        std::thread::sleep(Duration::from_micros(300));
+    }
+}
+
+/// `aggfab shape --resolution fine --ascii -o part.stl` (a 39 MB file, written in ~0.1–0.3 s)
+/// over a previous complete file: 12 kills at random moments of the run, 8 kills while the
+/// temporary is being filled. The output is always the old or the new complete file.
+#[test]
+fn shape_output_killed_mid_write_is_the_old_or_the_new_file() {
+    let mut rng = Rng::from_clock();
+    let seed = rng.0;
+    let args = |res: &str, out: &Path| {
+        let mut c = aggfab();
+        c.args(["shape", "tetrapod", "--resolution", res, "--ascii", "-o"])
+            .arg(out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        c
+    };
+    let reference = tempfile::tempdir().unwrap();
+    let ref_path = reference.path().join("part.stl");
+    let full = run_ok(&mut args("fine", &ref_path));
+    let new = std::fs::read(&ref_path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("part.stl");
+    run_ok(&mut args("coarse", &out));
+    let old = std::fs::read(&out).unwrap();
+    assert_ne!(old, new);
+
+    let mut landed_in_write = 0;
+    for k in 0..20 {
+        let what = format!("seed {seed}, kill {k}");
+        let mut child = args("fine", &out).spawn().unwrap();
+        if k < 12 {
+            std::thread::sleep(full.mul_f64(1.1 * rng.uniform()));
+        } else if wait_for_temporary(&mut child, dir.path(), "part.stl", 20 * full) {
+            // Somewhere inside the write (it takes a good part of the run: ~0.1–0.3 s).
+            std::thread::sleep(full.mul_f64(0.2 * rng.uniform()));
+        }
+        let killed = kill(child);
+        let temp = check_after_kill(dir.path(), "part.stl", &[&old, &new], &[], &what);
+        if killed && temp {
+            landed_in_write += 1;
+        }
+    }
+    eprintln!("shape: seed {seed}, 20 kills, {landed_in_write} inside the write");
+    assert!(
+        landed_in_write >= 1,
+        "seed {seed}: no kill landed inside a write, the test proved nothing"
+    );
+    // The next complete run writes the new file and removes the temporaries of the dead runs.
+    run_ok(&mut args("fine", &out));
+    assert_eq!(std::fs::read(&out).unwrap(), new);
+    assert_eq!(names(dir.path()), vec!["part.stl".to_string()]);
+}
+
+/// `aggfab slice` on a 165 000-triangle mesh, killed 10 times, at random moments and as the
+/// G-code's temporary appears: the input STL is untouched, the G-code is absent or complete.
+#[test]
+fn slice_killed_at_random_moments_leaves_the_input_untouched() {
+    let mut rng = Rng::from_clock();
+    let seed = rng.0;
+    let dir = tempfile::tempdir().unwrap();
+    let stl = dir.path().join("tetrapod.stl");
+    run_ok(
+        aggfab()
+            .args(["shape", "tetrapod", "--resolution", "fine", "-o"])
+            .arg(&stl)
+            .stdout(Stdio::null()),
+    );
+    let input = std::fs::read(&stl).unwrap();
+    let reference = tempfile::tempdir().unwrap();
+    let ref_out = reference.path().join("tetrapod.gcode");
+    let slice = |out: &Path| {
+        let mut c = aggfab();
+        c.arg("slice")
+            .arg(&stl)
+            .arg("-o")
+            .arg(out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        c
+    };
+    let full = run_ok(&mut slice(&ref_out));
+    // The G-code names its input, not its own path: the reference is the expected content.
+    let new = std::fs::read(&ref_out).unwrap();
+    let out = dir.path().join("tetrapod.gcode");
+    let (mut in_write, mut finished) = (0, 0);
+    for k in 0..10 {
+        let what = format!("seed {seed}, kill {k}");
+        let mut child = slice(&out).spawn().unwrap();
+        if k % 2 == 0 {
+            std::thread::sleep(full.mul_f64(rng.uniform()));
+        } else {
+            // The G-code is written in about a millisecond: kill as soon as it starts.
+            wait_for_temporary(&mut child, dir.path(), "tetrapod.gcode", 20 * full);
+        }
+        let killed = kill(child);
+        let temp = check_after_kill(
+            dir.path(),
+            "tetrapod.gcode",
+            &[&new],
+            &[("tetrapod.stl", &input)],
+            &what,
+        );
+        in_write += (killed && temp) as usize;
+        finished += (!killed) as usize;
+    }
+    eprintln!("slice: seed {seed}, 10 kills, {in_write} inside the write, {finished} after the end");
+    run_ok(&mut slice(&out));
+    assert_eq!(
+        names(dir.path()),
+        vec!["tetrapod.gcode".to_string(), "tetrapod.stl".to_string()]
+    );
+    assert_eq!(std::fs::read(&stl).unwrap(), input);
+}
+
+/// A DEM pour with checkpoints every 50 ms of wall time, killed at random moments and resumed
+/// from the surviving checkpoint, four times over: every checkpoint left reads back, and the
+/// chain ends bit-identical to the uninterrupted run.
+#[test]
+fn dem_checkpoints_survive_repeated_kills_and_the_chain_resumes_bit_identically() {
+    let mut rng = Rng::from_clock();
+    let seed = rng.0;
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "pack",
+        "--shape",
+        "sphere",
+        "--count",
+        "150",
+        "--threads",
+        "1",
+        "--seed",
+        "11",
+    ];
+    let full_json = dir.path().join("full.json");
+    let full = run_ok(aggfab().args(base).arg("-o").arg(&full_json));
+    let ckpt = |i: usize| dir.path().join(format!("run{}.ckpt", i % 2));
+    let out = dir.path().join("resumed.json");
+    // `from`: the checkpoint this leg resumes from (None: a fresh start).
+    let mut from: Option<PathBuf> = None;
+    let mut kills = 0;
+    let mut leg = 0;
+    while kills < 4 {
+        let what = format!("seed {seed}, leg {leg}");
+        let mut cmd = aggfab();
+        match &from {
+            None => cmd.args(base),
+            Some(p) => cmd.args(["pack", "--threads", "1", "--resume"]).arg(p),
+        };
+        let child = cmd
+            .arg("--checkpoint")
+            .arg(ckpt(leg))
+            .args(["--checkpoint-every", "0.05", "-o"])
+            .arg(&out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(full.mul_f64(0.05 + 0.15 * rng.uniform()));
+        if !kill(child) {
+            break; // this leg finished on its own: the output is complete
+        }
+        kills += 1;
+        if out.exists() {
+            break; // killed between the rename of its output and its exit: the output is whole
+        }
+        for name in names(dir.path()) {
+            let p = dir.path().join(&name);
+            if name.ends_with(".ckpt") {
+                aggfab::dem::checkpoint::read(&p)
+                    .unwrap_or_else(|e| panic!("{what}: {name} does not read back: {e}"));
+            } else {
+                assert!(
+                    name == "full.json"
+                        || is_temporary(&name, "run0.ckpt")
+                        || is_temporary(&name, "run1.ckpt"),
+                    "{what}: unexpected file {name}"
+                );
+            }
+        }
+        // Resume from this leg's checkpoint if it wrote one, else from the previous one.
+        if ckpt(leg).exists() {
+            from = Some(ckpt(leg));
+            leg += 1;
+        }
+    }
+    if !out.exists() {
+        let mut cmd = aggfab();
+        match &from {
+            None => cmd.args(base),
+            Some(p) => cmd.args(["pack", "--threads", "1", "--resume"]).arg(p),
+        };
+        run_ok(cmd.arg("-o").arg(&out));
+    }
+    let a: serde_json::Value = serde_json::from_slice(&std::fs::read(&full_json).unwrap()).unwrap();
+    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let what = format!("seed {seed}, {kills} kills");
+    eprintln!("dem: {what}, {leg} checkpoints resumed from");
+    assert_eq!(a["stats"]["steps"], b["stats"]["steps"], "{what}");
+    assert_eq!(a["bodies"], b["bodies"], "{what}: bodies differ after the resumes");
+    assert_eq!(a["contacts"], b["contacts"], "{what}: contacts differ");
+}
