@@ -22,6 +22,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Carry a design from shape to verdict: run the stages a scene's goals need (cached).
+    Run(cli::run::RunArgs),
     /// Build an aggregate as a union of capsules, measure it and export a watertight STL.
     Shape(cli::shape::ShapeArgs),
     /// Slice an STL into G-code for a consumer FDM printer (contours + rectilinear infill).
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // A panic is a bug, not a user error: report it as an internal failure (exit 1).
     let outcome = std::panic::catch_unwind(|| match cli.command {
+        Command::Run(args) => cli::run::run(args),
         Command::Shape(args) => cli::shape::run(args),
         Command::Slice(args) => cli::slice::run(args),
         Command::Thermal(args) => cli::thermal::run(args),

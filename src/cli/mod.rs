@@ -2,6 +2,7 @@
 
 pub mod compensate;
 pub mod pack;
+pub mod run;
 pub mod shape;
 pub mod slice;
 pub mod thermal;

@@ -971,14 +971,23 @@ impl SceneRun {
             .iter()
             .map(|t| t.dp_min_m)
             .fold(f64::INFINITY, f64::min);
-        let a = len + c.lattice_gap_dp * dp;
+        // A body reaches its bounding radius from its centre of mass in any orientation, which
+        // for non-convex or lopsided shapes (a tetrahedron frame) is more than half its length.
+        let reach = self
+            .spec
+            .templates
+            .iter()
+            .map(|t| t.bounding_radius_m)
+            .fold(0.0, f64::max)
+            * (1.0 + poly);
+        let a = len.max(2.0 * reach) + c.lattice_gap_dp * dp;
         let rc = self.state.container_radius_m;
         let m = (rc / a).ceil() as i64 + 1;
         let mut layer = Vec::new();
         for j in -m..=m {
             for i in -m..=m {
                 let (x, y) = (i as f64 * a, j as f64 * a);
-                if (x * x + y * y).sqrt() + 0.5 * len + 0.25 * c.lattice_gap_dp * dp <= rc {
+                if (x * x + y * y).sqrt() + reach + 0.25 * c.lattice_gap_dp * dp <= rc {
                     layer.push((x, y));
                 }
             }
@@ -994,8 +1003,8 @@ impl SceneRun {
         let mut top: f64 = 0.0;
         for k in 0..n {
             let (x, y) = layer[k % layer.len()];
-            let z = 0.5 * a + (k / layer.len()) as f64 * a;
-            top = top.max(z + 0.5 * len);
+            let z = reach + 0.5 * c.lattice_gap_dp * dp + (k / layer.len()) as f64 * a;
+            top = top.max(z + reach);
             let t = pick_template(&self.spec, uniform(&mut rng));
             let scale = 1.0 + poly * (2.0 * uniform(&mut rng) - 1.0);
             let q = Quat::uniform(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));

@@ -73,7 +73,7 @@ impl AnisotropicScale {
 }
 
 /// The DEM-ready sintered shape and the cost of approximating it with capsules.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SinteredShape {
     /// Capsules: axes mapped exactly, radii scaled by `radius_factor`.
     pub capsules: Vec<Capsule>,
@@ -114,7 +114,8 @@ pub fn sinter(shape: &Shape, scale: &AnisotropicScale, res: Resolution) -> Resul
         .transpose();
     let exact_surface = surface_integral(&shape.capsules, quad, |_, n| det * (inv_t * n).norm());
     let exact_volume = det * original.volume_mm3;
-    let mass = map_mass(&original, &s);
+    let mut mass = map_mass(&original, &s);
+    mass.surface_mm2 = exact_surface;
 
     let axes: Vec<(Vec3, Vec3, f64)> = shape
         .capsules
@@ -183,7 +184,8 @@ fn map_mass(m: &MassProperties, s: &Matrix3<f64>) -> MassProperties {
     }
     MassProperties {
         volume_mm3: m.volume_mm3 * det,
-        surface_mm2: f64::NAN,
+        // Not a linear image of the area: the caller sets the exact mapped surface.
+        surface_mm2: 0.0,
         com_mm: [com.x, com.y, com.z],
         inertia_mm5,
     }

@@ -21,7 +21,7 @@ use std::path::PathBuf;
 /// never narrower than twice as many volume-equivalent diameters as lengths (8 d_eq at
 /// `fast`), so that near-spherical bodies still have a few across. The measured trade
 /// (wall time, deviation of porosity and k from `paper`) is in docs/dem_bridge.md.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct BridgePreset {
     pub fidelity: dem::Fidelity,
     /// Pour: target bed height, mm.
@@ -125,6 +125,46 @@ pub fn validate(
     req: &ValidateRequest,
     progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
 ) -> Result<Validation> {
+    let p = pack(req, progress)?;
+    let analysis = analyse(&p.packing, p.sphericity);
+    let verdict = judge(
+        &p.packing,
+        &analysis,
+        req.design_load_kpa,
+        &req.strength,
+        req.powder_bed,
+    )?;
+    Ok(Validation {
+        body_name: p.body_name,
+        sintered: p.sintered,
+        sphericity: p.sphericity,
+        body_volume_mm3: p.body_volume_mm3,
+        preset: p.preset,
+        count: p.count,
+        analysis,
+        verdict,
+        packing: p.packing,
+    })
+}
+
+/// A finished packing of sintered bodies, before analysis and verdict.
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+pub struct Packed {
+    pub body_name: String,
+    pub sintered: Option<SinteredShape>,
+    pub sphericity: f64,
+    pub body_volume_mm3: f64,
+    pub preset: BridgePreset,
+    pub count: usize,
+    pub packing: Packing,
+}
+
+/// The packing half of [`validate`] (the design load and strength are not read, except the
+/// material density).
+pub fn pack(
+    req: &ValidateRequest,
+    progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
+) -> Result<Packed> {
     req.strength.validate("material profile")?;
     let (name, capsules, sintered) = match &req.body {
         BodySource::Shape { shape, scale } => {
@@ -168,6 +208,27 @@ pub fn validate(
     req.fidelity.apply(&mut cfg);
     let v_body_m3 = template.volume_m3;
     let phi = expected_solid_fraction(metrics.convexity);
+    // Without a profile the compression cylinder is the preset's (whatever the count): the
+    // SPEC cylinder (10 L) with the piston force for its full bed would press a small explicit
+    // count of bodies into the floor. The force scales with the area to keep SPEC's pressure.
+    if req.scene == SceneKind::Compress && req.profile.is_none() {
+        let d_eq = (6.0 * v_body_m3 / std::f64::consts::PI).cbrt();
+        let k = preset.compress_diameter_lengths;
+        let d = (k * template.length_m).max(2.0 * k * d_eq);
+        let spec_d = match (
+            cfg.container.diameter_mm,
+            cfg.container.diameter_particle_lengths,
+        ) {
+            (Some(dm), _) => dm * 1e-3,
+            (None, Some(f)) => f * template.length_m,
+            _ => d,
+        };
+        if let Some(c) = cfg.compress.as_mut() {
+            c.target_force_n *= (d / spec_d).powi(2);
+        }
+        cfg.container.diameter_mm = Some(d * 1e3);
+        cfg.container.diameter_particle_lengths = None;
+    }
     let count = match (req.count, req.scene) {
         (Some(n), _) => n,
         (None, SceneKind::Pour) => {
@@ -176,25 +237,6 @@ pub fn validate(
             ((phi * v / v_body_m3).ceil() as usize).max(20)
         }
         (None, SceneKind::Compress) => {
-            if req.profile.is_none() {
-                let d_eq = (6.0 * v_body_m3 / std::f64::consts::PI).cbrt();
-                let k = preset.compress_diameter_lengths;
-                let d = (k * template.length_m).max(2.0 * k * d_eq);
-                // The scene's target force is for its own cylinder: keep the pressure.
-                let spec_d = match (
-                    cfg.container.diameter_mm,
-                    cfg.container.diameter_particle_lengths,
-                ) {
-                    (Some(dm), _) => dm * 1e-3,
-                    (None, Some(f)) => f * template.length_m,
-                    _ => d,
-                };
-                if let Some(c) = cfg.compress.as_mut() {
-                    c.target_force_n *= (d / spec_d).powi(2);
-                }
-                cfg.container.diameter_mm = Some(d * 1e3);
-                cfg.container.diameter_particle_lengths = None;
-            }
             let d = match (
                 cfg.container.diameter_mm,
                 cfg.container.diameter_particle_lengths,
@@ -225,23 +267,13 @@ pub fn validate(
         inputs: req.profile.iter().cloned().collect(),
     };
     let packing = dem::run_scene(&cfg, &BodySpec::single(template, count), opts)?;
-    let analysis = analyse(&packing, metrics.sphericity);
-    let verdict = judge(
-        &packing,
-        &analysis,
-        req.design_load_kpa,
-        &req.strength,
-        req.powder_bed,
-    )?;
-    Ok(Validation {
+    Ok(Packed {
         body_name: name,
         sintered,
         sphericity: metrics.sphericity,
         body_volume_mm3: metrics.volume_mm3,
         preset,
         count,
-        analysis,
-        verdict,
         packing,
     })
 }

@@ -3,6 +3,7 @@
 pub mod cache;
 pub mod plan;
 pub mod presets;
+pub mod report;
 pub mod run;
 pub mod scene;
 pub mod stages;

@@ -5,6 +5,7 @@
 
 use super::scene::Fidelity;
 use crate::geometry::Resolution;
+use crate::thermal;
 
 /// What a fidelity means for each stage.
 #[derive(Clone, Copy, Debug)]
@@ -12,6 +13,10 @@ pub struct Preset {
     pub fidelity: Fidelity,
     /// Geometry quadrature and mesh.
     pub geometry: Resolution,
+    /// Shrinkage model: the empirical stage table (no kinetics) or the sintering curve.
+    pub thermal: thermal::Fidelity,
+    /// DEM and packing size (the bridge's preset).
+    pub dem: crate::dem::Fidelity,
     /// One sentence on what the preset trades.
     pub trade: &'static str,
 }
@@ -22,17 +27,23 @@ impl Preset {
             Fidelity::Fast => Preset {
                 fidelity: f,
                 geometry: Resolution::Coarse,
-                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %)",
+                thermal: thermal::Fidelity::Empirical,
+                dem: crate::dem::Fidelity::Fast,
+                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), empirical shrinkage table (no sintering kinetics), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling)",
             },
             Fidelity::Standard => Preset {
                 fidelity: f,
                 geometry: Resolution::Standard,
-                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %)",
+                thermal: thermal::Fidelity::Kinetic,
+                dem: crate::dem::Fidelity::Standard,
+                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20)",
             },
             Fidelity::Paper => Preset {
                 fidelity: f,
                 geometry: Resolution::Fine,
-                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %)",
+                thermal: thermal::Fidelity::Kinetic,
+                dem: crate::dem::Fidelity::Paper,
+                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt)",
             },
         }
     }

@@ -292,6 +292,12 @@ impl Scene {
         print.material = resolve(&print.material);
         let mut furnace = file.furnace.clone();
         furnace.program = resolve(&furnace.program);
+        let mut packing = file.packing.clone();
+        if let Some(s) = &packing.scene {
+            if s != "pour" && s != "compress" {
+                packing.scene = resolve(&Some(PathBuf::from(s))).map(|p| p.display().to_string());
+            }
+        }
         let scene = Scene {
             origin: origin.to_string(),
             goals,
@@ -299,7 +305,7 @@ impl Scene {
             part,
             print,
             furnace,
-            packing: file.packing.clone(),
+            packing,
             verdict: file.verdict.clone(),
         };
         scene.check(origin)?;

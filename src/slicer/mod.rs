@@ -143,3 +143,4 @@ pub fn slice_solid_job(mut solid: SolidMesh, settings: &SliceSettings) -> Result
 pub fn slice_file(path: &FsPath, settings: &SliceSettings) -> Result<SliceJob> {
     slice_solid_job(load_stl(path)?, settings)
 }
+pub mod preview;

@@ -129,6 +129,15 @@ pub fn compensate(
     shrinkage: &ShrinkagePrediction,
     pd: Vec3,
 ) -> Result<(Mesh, Compensation)> {
+    compensate_totals(mesh, &shrinkage.summary(), pd)
+}
+
+/// [`compensate`] from the shrinkage totals alone.
+pub fn compensate_totals(
+    mesh: &Mesh,
+    shrinkage: &super::sintering::ShrinkageTotals,
+    pd: Vec3,
+) -> Result<(Mesh, Compensation)> {
     let d = pd_unit(pd)?;
     if mesh.vertices.is_empty() {
         return Err(Error::input(
@@ -144,8 +153,8 @@ pub fn compensate(
             "repair or re-export the STL",
         ));
     }
-    let (s_ld, s_pd) = shrinkage.totals();
-    let (sd_ld, sd_pd) = (shrinkage.ld.sd_pct / 100.0, shrinkage.pd.sd_pct / 100.0);
+    let (s_ld, s_pd) = (shrinkage.ld_pct / 100.0, shrinkage.pd_pct / 100.0);
+    let (sd_ld, sd_pd) = (shrinkage.ld_sd_pct / 100.0, shrinkage.pd_sd_pct / 100.0);
     for (name, s) in [
         ("LD", s_ld),
         ("PD", s_pd),

@@ -40,12 +40,23 @@ pub fn history(
         Fidelity::Kinetic => None,
         Fidelity::Empirical => {
             let tl = program.timeline();
-            let ends = tl.stage_end_s();
+            // The table's stage values are drawn from the end of the stage's hot part (the last
+            // piece of the stage still at its reference temperature), where the shrinkage has
+            // happened, rather than after cooling, which for the last stage is the end of the plot.
             let stage_reaching = |temp_c: f64| {
+                let first = tl
+                    .pieces
+                    .iter()
+                    .find(|p| p.end_temp_k() - KELVIN_OFFSET >= temp_c - 1.0)?;
                 tl.pieces
                     .iter()
-                    .find(|p| p.end_temp_k() - KELVIN_OFFSET >= temp_c - 1.0)
-                    .map(|p| ends[p.stage] / 60.0)
+                    .filter(|p| {
+                        p.stage == first.stage && p.end_temp_k() - KELVIN_OFFSET >= temp_c - 1.0
+                    })
+                    .map(|p| p.t1_s / 60.0)
+                    .fold(None, |acc: Option<f64>, t| {
+                        Some(acc.map_or(t, |a| a.max(t)))
+                    })
             };
             let pre = |v: &super::sintering::DirectionShrinkage| {
                 v.stages

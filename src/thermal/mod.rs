@@ -34,7 +34,7 @@ pub use debinding::{DebindSettings, DebindingResult, DefectRisk};
 pub use material::ThermalMaterial;
 pub use part::{CuboidPose, PartGeometry, WallClass};
 pub use program::{FurnaceProgram, Segment, Stage, StageRole};
-pub use sintering::{Fidelity, ShrinkagePrediction};
+pub use sintering::{Fidelity, ShrinkagePrediction, ShrinkageTotals};
 
 use crate::error::Result;
 use serde::Serialize;

@@ -31,7 +31,7 @@ use crate::error::{Error, Result};
 use serde::Serialize;
 
 /// Which shrinkage model runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Fidelity {
     /// The calibration table: no kinetics at all.
@@ -112,6 +112,25 @@ impl ShrinkagePrediction {
     pub fn totals(&self) -> (f64, f64) {
         (self.ld.total_pct / 100.0, self.pd.total_pct / 100.0)
     }
+
+    /// The totals and their SDs, % (what compensation and the sintered shape need).
+    pub fn summary(&self) -> ShrinkageTotals {
+        ShrinkageTotals {
+            ld_pct: self.ld.total_pct,
+            ld_sd_pct: self.ld.sd_pct,
+            pd_pct: self.pd.total_pct,
+            pd_sd_pct: self.pd.sd_pct,
+        }
+    }
+}
+
+/// Total linear shrinkage per direction with its calibration SD, % (positive = shrinks).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct ShrinkageTotals {
+    pub ld_pct: f64,
+    pub ld_sd_pct: f64,
+    pub pd_pct: f64,
+    pub pd_sd_pct: f64,
 }
 
 /// The table at a weight: per stage, (LD, PD) means and SDs, %.

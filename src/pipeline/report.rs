@@ -1,0 +1,215 @@
+//! The `report` goal: one self-contained HTML page and a JSON summary of every stage.
+
+use super::cache::Cached;
+use super::plan::StageId;
+use super::run::Runner;
+use super::stages::{LAYER_PREVIEW, Outputs, REPORT_HTML, ReportResult, THERMAL_SVG};
+use crate::error::Result;
+use crate::report::html::{Block, Page, Section};
+use serde_json::Value;
+
+/// Formats a JSON number (or anything) for a table cell.
+fn cell(v: Option<&Value>, digits: usize) -> String {
+    match v {
+        Some(Value::Number(n)) => n
+            .as_f64()
+            .map_or_else(|| n.to_string(), |f| format!("{f:.digits$}")),
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Bool(b)) => b.to_string(),
+        Some(Value::Array(a)) => a
+            .iter()
+            .map(|x| cell(Some(x), digits))
+            .collect::<Vec<_>>()
+            .join(" × "),
+        Some(Value::Null) | None => "—".into(),
+        Some(other) => other.to_string(),
+    }
+}
+
+fn kv(pairs: &[(&str, String)]) -> Block {
+    Block::KeyValues(
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect(),
+    )
+}
+
+fn read_svg(dir: &std::path::Path, name: &str) -> Option<String> {
+    std::fs::read_to_string(dir.join(name)).ok()
+}
+
+pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<ReportResult>> {
+    let scene = runner.scene;
+    let hashes: Vec<(&str, String)> = [
+        ("shape", out.shape.as_ref().map(|c| c.hash.clone())),
+        ("slice", out.slice.as_ref().map(|c| c.hash.clone())),
+        ("thermal", out.thermal.as_ref().map(|c| c.hash.clone())),
+        (
+            "compensate",
+            out.compensate.as_ref().map(|c| c.hash.clone()),
+        ),
+        ("sinter", out.sinter.as_ref().map(|c| c.hash.clone())),
+        ("pack", out.pack.as_ref().map(|c| c.hash.clone())),
+        ("verdict", out.verdict.as_ref().map(|c| c.hash.clone())),
+    ]
+    .into_iter()
+    .filter_map(|(k, v)| v.map(|v| (k, v)))
+    .collect();
+    let preset = super::presets::Preset::of(scene.fidelity);
+    let key = (&hashes, preset.trade, &scene.origin);
+    let done = runner.stage(StageId::Report, &key, |dir| {
+        let mut sections = Vec::new();
+        let mut overview = Section::new("Run").push(Block::Paragraph(format!(
+            "Scene: {}. Goals: {}. Fidelity: {}.",
+            scene.origin,
+            scene.goals.iter().map(|g| g.name()).collect::<Vec<_>>().join(", "),
+            preset.trade
+        )));
+        if let Some(v) = &out.verdict {
+            let vd = &v.value.verdict;
+            overview = overview.push(Block::Callout {
+                text: format!(
+                    "Verdict: {} — safety factor {} (strength {} MPa vs 99.9 % particle stress {} MPa at a design load of {} kPa).",
+                    if v.value.pass { "PASS" } else { "FAIL" },
+                    cell(vd.get("safety_factor"), 2),
+                    cell(vd.get("strength_mpa"), 1),
+                    cell(vd.get("stress_q999_mpa"), 2),
+                    cell(vd.get("design_load_kpa"), 0)
+                ),
+                good: v.value.pass,
+            });
+        }
+        sections.push(overview);
+
+        if let Some(s) = &out.shape {
+            let r = &s.value.record;
+            let mut sec = Section::new("Part").push(kv(&[
+                ("kind", cell(r.get("kind"), 0)),
+                ("capsule AR (L/dp)", cell(r.get("ar"), 3)),
+                ("capsule diameter dp, mm", cell(r.get("dp_mm"), 3)),
+                ("edge, mm", cell(r.get("edge_mm"), 2)),
+                ("volume, mm³", format!("{:.2}", s.value.volume_mm3)),
+                ("surface, mm²", cell(r.get("surface_mm2"), 2)),
+                ("sphericity Ψ", cell(r.get("sphericity"), 4)),
+                ("convexity Ω", cell(r.get("convexity"), 4)),
+                ("bounding box, mm", cell(Some(&serde_json::json!(s.value.bbox_mm)), 2)),
+                ("print direction (part frame)", cell(Some(&serde_json::json!(s.value.pd)), 3)),
+                ("pose", cell(r.get("pose"), 0)),
+                ("mesh triangles (watertight)", s.value.triangles.to_string()),
+            ]));
+            if s.value.shape.is_none() {
+                sec = sec.push(Block::Paragraph("The part is an STL file: its record is the slicer's mesh check.".into()));
+            }
+            sections.push(sec);
+        }
+        if let Some(sl) = &out.slice {
+            let st = &sl.value.stats;
+            let hollow = st.per_layer.iter().filter(|l| !l.infill_placed).count();
+            let mut sec = Section::new("Print (G-code)").push(kv(&[
+                ("layers", format!("{} of {} mm ({} without infill)", st.layers, st.layer_height_mm, hollow)),
+                ("bead width, mm", format!("{}", st.extrusion_width_mm)),
+                ("infill density", format!("{:.0} %", st.infill_density * 100.0)),
+                ("perimeter / infill / travel, mm", format!("{:.0} / {:.0} / {:.0}", st.perimeter_mm, st.infill_mm, st.travel_mm)),
+                ("filament, mm", format!("{:.1}", st.filament_mm)),
+                ("extruded volume, mm³", format!("{:.1} (solid fraction {:.3})", st.extruded_volume_mm3, st.solid_fraction)),
+                ("islands", format!("{} infilled, {} hollow", st.infilled_islands, st.hollow_islands)),
+                ("estimated print time", format!("{:.1} min", st.print_time_s / 60.0)),
+            ]));
+            let rows = st.wall_thickness.iter().map(|w| vec![format!("{:.2}", w.thickness_mm), format!("{:.1} %", 100.0 * w.volume_fraction), if w.infilled { "infilled".into() } else { "hollow".into() }]).collect();
+            sec = sec.push(Block::Table { header: vec!["wall thickness, mm".into(), "share of material".into(), "region".into()], rows });
+            if let Some(svg) = read_svg(&sl.dir, LAYER_PREVIEW) {
+                sec = sec.push(Block::Figure { svg, caption: "Layer preview: perimeters (red) and infill (blue), bead width to scale.".into() });
+            }
+            sections.push(sec);
+        }
+        if let Some(t) = &out.thermal {
+            let v = &t.value;
+            let s = v.summary.as_ref();
+            let g = |k: &str, d: usize| cell(s.and_then(|s| s.get(k)), d);
+            let mut sec = Section::new("Furnace: debinding and sintering").push(kv(&[
+                ("program", v.program.clone()),
+                ("part", v.part.clone()),
+                ("powder bed", v.powder_bed.to_string()),
+                ("models run", v.models.join("; ")),
+                ("mass loss after partial debinding, %", g("mass_loss_partial_debind_pct", 2)),
+                ("total mass loss, %", g("mass_loss_total_pct", 2)),
+                ("peak mass-loss rate, %/min", g("peak_mass_loss_rate_pct_per_min", 4)),
+                ("defect risk", format!("{} (index {})", g("defect_risk", 0), g("defect_risk_index", 2))),
+                ("linear shrinkage LD, %", format!("{:.2} ± {:.2}", v.shrinkage.ld_pct, v.shrinkage.ld_sd_pct)),
+                ("linear shrinkage PD, %", format!("{:.2} ± {:.2}", v.shrinkage.pd_pct, v.shrinkage.pd_sd_pct)),
+            ]));
+            if let Some(svg) = read_svg(&t.dir, THERMAL_SVG) {
+                sec = sec.push(Block::Figure { svg, caption: "Furnace temperature, mass and shrinkage over the program.".into() });
+            }
+            sections.push(sec);
+        }
+        if let Some(c) = &out.compensate {
+            let r = &c.value.report;
+            sections.push(Section::new("Compensation").push(kv(&[
+                ("scale in the layer plane (LD)", format!("{:.5}", c.value.scale_ld)),
+                ("scale along PD", format!("{:.5}", c.value.scale_pd)),
+                ("scale bands (±1 SD of shrinkage)", format!("LD {} · PD {}", cell(r.get("scale_ld_band"), 4), cell(r.get("scale_pd_band"), 4))),
+                ("nominal bbox, mm", cell(r.get("nominal_bbox_mm"), 3)),
+                ("compensated (printed) bbox, mm", cell(r.get("compensated_bbox_mm"), 3)),
+                ("predicted sintered bbox of the compensated print, mm", cell(r.get("predicted_sintered_bbox_mm"), 3)),
+                ("predicted sintered bbox without compensation, mm", cell(r.get("uncompensated_sintered_bbox_mm"), 3)),
+            ])));
+        }
+        if let (Some(sn), Some(p)) = (&out.sinter, &out.pack) {
+            let s = &sn.value.sintered;
+            let st = &p.value.packing.stats;
+            sections.push(Section::new("Packing").push(kv(&[
+                ("body", if sn.value.compensated { "compensated print: sintered at nominal size".into() } else { format!("uncompensated print: shrunk LD ×{:.4}, PD ×{:.4}", s.scale.scale_ld, s.scale.scale_pd) }),
+                ("capsule approximation error", format!("volume {:.1e}, surface {:.1e}", s.volume_rel_error, s.surface_rel_error)),
+                ("scene", format!("{} ({} preset)", p.value.packing.scene.kind().name(), p.value.preset.fidelity.name())),
+                ("bodies", st.bodies.to_string()),
+                ("porosity", format!("{:.4}", st.porosity)),
+                ("steps / simulated time", format!("{} / {:.3} s (dt {:.2e} s)", st.steps, st.simulated_s, st.dt_s)),
+                ("largest overlap", format!("{:.4} dp", st.max_overlap_dp)),
+                ("DEM wall time", format!("{:.1} s ({:.2e} body-steps/s)", st.wall_s, st.body_steps_per_s)),
+                ("stop", st.stop_reason.clone()),
+            ])));
+        }
+        if let Some(v) = &out.verdict {
+            let a = &v.value.analysis;
+            let vd = &v.value.verdict;
+            let mut sec = Section::new("Stress heterogeneity and verdict")
+                .push(kv(&[
+                    ("core porosity", cell(a.get("porosity_core"), 4)),
+                    ("coordination number", cell(a.get("coordination"), 2)),
+                    ("P(f) type", cell(a.pointer("/forces/dist_type"), 0)),
+                    ("tail exponent k (95 % CI)", format!("{} [{}]", cell(a.pointer("/forces/k_tail"), 3), cell(a.pointer("/forces/k_tail_ci"), 3))),
+                    ("stress ratio i = I1/<I1>: max / 99.9 %", format!("{} / {}", cell(vd.get("max_stress_ratio"), 2), cell(vd.get("q999_stress_ratio"), 2))),
+                    ("permeability (Carman–Kozeny), m²", cell(a.get("permeability_m2"), 10)),
+                    ("tortuosity", cell(a.get("tortuosity"), 3)),
+                    ("design load, kPa", cell(vd.get("design_load_kpa"), 1)),
+                    ("particle stress at the design load: mean / 99.9 % / max, MPa", format!("{} / {} / {}", cell(vd.get("stress_mean_mpa"), 2), cell(vd.get("stress_q999_mpa"), 2), cell(vd.get("stress_max_mpa"), 2))),
+                    ("strength, MPa", format!("{} ({})", cell(vd.get("strength_mpa"), 1), cell(vd.get("strength_source"), 0))),
+                    ("safety factor (99.9 % / max)", format!("{} / {}", cell(vd.get("safety_factor"), 2), cell(vd.get("safety_factor_max"), 2))),
+                    ("bodies over strength", cell(vd.get("failing_bodies").map(|f| serde_json::json!(f.as_array().map_or(0, |a| a.len()))).as_ref(), 0)),
+                ]))
+                .push(Block::Paragraph(format!("Assumption: {}.", cell(vd.get("assumption"), 0))));
+            for f in &v.value.figures {
+                if let Some(svg) = read_svg(&v.dir, f) {
+                    sec = sec.push(Block::Figure { svg, caption: f.trim_end_matches(".svg").replace('_', " ") });
+                }
+            }
+            sections.push(sec);
+        }
+        let page = Page {
+            title: "aggfab report".into(),
+            subtitle: format!("{} — from design to verdict", scene.origin),
+            sections,
+        };
+        let names = page.sections.iter().map(|s| s.heading.clone()).collect();
+        crate::output::write_bytes_atomic(&dir.join(REPORT_HTML), &[], page.render().as_bytes())?;
+        Ok(ReportResult { sections: names })
+    })?;
+    runner.publish("report", &done.dir.join(REPORT_HTML), REPORT_HTML)?;
+    runner.figures(
+        StageId::Report,
+        serde_json::json!({ "sections": done.value.sections }),
+    );
+    Ok(done)
+}
