@@ -23,7 +23,7 @@ extra_seeds() {
   case "$1" in
     stl_reader) echo tests/corpus/stl/refused tests/corpus/stl/repaired ;;
     profiles) echo profiles/furnace profiles/material profiles/printer profiles/scenes tests/corpus/thermal tests/corpus/dem ;;
-    scene_parser) echo profiles/scenes tests/corpus/dem ;;
+    scene_parser) echo profiles/scenes tests/corpus/run tests/corpus/dem ;;
     capsule_json) echo tests/corpus/shape ;;
   esac
 }

@@ -38,7 +38,21 @@ enum Command {
     Validate(Box<cli::validate::ValidateArgs>),
 }
 
+/// Writing to a closed pipe (`aggfab slice part.stl | head -1`) ends the process quietly, as it
+/// does for any Unix tool, instead of a panic in `println!` (Rust's runtime ignores SIGPIPE). The
+/// signal only concerns pipes and sockets: output files are written to a temporary and renamed,
+/// so a run ended this way leaves no partial file (tests/robustness_output.rs).
+#[cfg(unix)]
+fn restore_default_sigpipe() {
+    // SAFETY: called first thing in `main`, before any thread exists; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    restore_default_sigpipe();
     let cli = Cli::parse();
     // A panic is a bug, not a user error: report it as an internal failure (exit 1).
     let outcome = std::panic::catch_unwind(|| match cli.command {

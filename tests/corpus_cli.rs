@@ -29,7 +29,7 @@ fn every_corpus_case_is_refused_cleanly() {
     let manifest = std::fs::read_to_string(corpus_dir().join("cases.toml")).unwrap();
     let cases: Cases = toml::from_str(&manifest).unwrap();
     assert!(
-        cases.case.len() >= 100,
+        cases.case.len() >= 150,
         "the corpus lost cases: {}",
         cases.case.len()
     );

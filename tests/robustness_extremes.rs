@@ -20,7 +20,9 @@ use aggfab::dem::scene::{BodySpec, time_step};
 use aggfab::dem::sim::{BLOWUP_OVERLAP_FRACTION, Integrator, Sim, SimParams};
 use aggfab::dem::{BodyTemplate, Quat, SceneConfig, SceneKind, Vec3, Wall};
 use aggfab::geometry::{Mesh, Resolution, Shape, ShapeKind};
-use aggfab::slicer::{self, Overrides, SliceSettings, bead_area_mm2, slice_solid_job, validate_mesh};
+use aggfab::slicer::{
+    self, Overrides, SliceSettings, bead_area_mm2, slice_solid_job, validate_mesh,
+};
 use aggfab::thermal::debinding::{DebindSettings, DebindingResult, debind};
 use aggfab::thermal::sintering::{self, Fidelity};
 use aggfab::thermal::{FurnaceProgram, PartGeometry, ThermalMaterial};
@@ -155,7 +157,10 @@ fn layer_heights_from_0_05_mm_to_the_nozzle() {
             let g = String::from_utf8(g).unwrap();
             for line in g.lines() {
                 let code = line.split(';').next().unwrap();
-                assert!(!code.contains("NaN") && !code.contains("inf"), "h {h}: {line}");
+                assert!(
+                    !code.contains("NaN") && !code.contains("inf"),
+                    "h {h}: {line}"
+                );
             }
             let e = gcode_filament_mm(&g);
             assert!(
@@ -298,7 +303,12 @@ fn sintering_ramps_of_0_1_and_100_c_per_min() {
         check_debinding(&d, &format!("{rate} °C/min to 1600 °C"));
         let k = sintering::predict(&m, &p, &part, Fidelity::Kinetic, Some(&d)).unwrap();
         let e = sintering::predict(&m, &p, &part, Fidelity::Empirical, None).unwrap();
-        for v in [k.ld.total_pct, k.pd.total_pct, e.ld.total_pct, e.pd.total_pct] {
+        for v in [
+            k.ld.total_pct,
+            k.pd.total_pct,
+            e.ld.total_pct,
+            e.pd.total_pct,
+        ] {
             assert!(v.is_finite(), "{rate} °C/min: {v}");
         }
         let rho = k.relative_density.unwrap();
@@ -393,7 +403,9 @@ fn dt_limit_s(law: ContactLaw, t: &BodyTemplate, integrator: Integrator) -> f64 
     cfg.particles.polydispersity = 0.0;
     cfg.time.integrator = integrator;
     cfg.time.dt_s = Some(1e-12); // any step below the limit: only the limit is wanted
-    time_step(&cfg, &BodySpec::single(t.clone(), 1)).unwrap().dt_stable_max_s
+    time_step(&cfg, &BodySpec::single(t.clone(), 1))
+        .unwrap()
+        .dt_stable_max_s
 }
 
 /// e = 0.99 and the least restitution the floored law has (0.1355 at ηn = 0.999; e = 0.01
@@ -435,7 +447,10 @@ fn restitution_extremes_at_time_steps_up_to_the_stability_limit() {
     let err = SceneConfig::parse("[contact]\nrestitution = 0.01\n", "low.toml", None).unwrap_err();
     assert_eq!(err.exit_code(), 2);
     let msg = err.to_string();
-    assert!(msg.contains("restitution") && msg.contains("0.1355"), "{msg}");
+    assert!(
+        msg.contains("restitution") && msg.contains("0.1355"),
+        "{msg}"
+    );
     // e = 0.99 and the least one are accepted and solved for ηn.
     for e in [0.99, 0.1356] {
         let cfg = SceneConfig::parse(&format!("[contact]\nrestitution = {e}\n"), "ok.toml", None)
@@ -486,10 +501,18 @@ fn friction_0_and_2_slide_and_roll_as_the_analytic_sphere() {
             assert!(w.norm() < 1e-9, "μ 0: spun up to {w:?}");
             assert!((ke / ke0 - 1.0).abs() < 1e-3, "μ 0: KE {ke} vs {ke0}");
         } else {
-            assert!((v.x / (5.0 / 7.0 * v0) - 1.0).abs() < 0.02, "μ 2: v {}", v.x);
+            assert!(
+                (v.x / (5.0 / 7.0 * v0) - 1.0).abs() < 0.02,
+                "μ 2: v {}",
+                v.x
+            );
             // Rolling without slipping: ω_y r = v_x (spin about +y for motion along +x).
             assert!((w.y * r / v.x - 1.0).abs() < 0.02, "μ 2: ω {w:?}");
-            assert!(ke <= ke0 && (ke / ke0 - 5.0 / 7.0).abs() < 0.02, "μ 2: KE ratio {}", ke / ke0);
+            assert!(
+                ke <= ke0 && (ke / ke0 - 5.0 / 7.0).abs() < 0.02,
+                "μ 2: KE ratio {}",
+                ke / ke0
+            );
         }
     }
 }
@@ -587,7 +610,11 @@ fn time_steps_just_above_the_stability_limit_are_refused() {
             "{integrator:?}"
         );
         assert!(tcol0 < ts.tcol_s);
-        for (factor, ok) in [(ts.tcol_s / 100.0 / limit, true), (0.999, true), (1.001, false)] {
+        for (factor, ok) in [
+            (ts.tcol_s / 100.0 / limit, true),
+            (0.999, true),
+            (1.001, false),
+        ] {
             cfg.time.dt_s = Some(factor * limit);
             match time_step(&cfg, &spec) {
                 Ok(t) => {

@@ -41,11 +41,7 @@ impl Rng {
 fn run_ok(cmd: &mut Command) -> Duration {
     let t0 = Instant::now();
     let o = cmd.output().unwrap();
-    assert!(
-        o.status.success(),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     t0.elapsed()
 }
 
@@ -227,7 +223,9 @@ fn slice_killed_at_random_moments_leaves_the_input_untouched() {
         in_write += (killed && temp) as usize;
         finished += (!killed) as usize;
     }
-    eprintln!("slice: seed {seed}, 10 kills, {in_write} inside the write, {finished} after the end");
+    eprintln!(
+        "slice: seed {seed}, 10 kills, {in_write} inside the write, {finished} after the end"
+    );
     run_ok(&mut slice(&out));
     assert_eq!(
         names(dir.path()),
@@ -320,6 +318,200 @@ fn dem_checkpoints_survive_repeated_kills_and_the_chain_resumes_bit_identically(
     let what = format!("seed {seed}, {kills} kills");
     eprintln!("dem: {what}, {leg} checkpoints resumed from");
     assert_eq!(a["stats"]["steps"], b["stats"]["steps"], "{what}");
-    assert_eq!(a["bodies"], b["bodies"], "{what}: bodies differ after the resumes");
+    assert_eq!(
+        a["bodies"], b["bodies"],
+        "{what}: bodies differ after the resumes"
+    );
     assert_eq!(a["contacts"], b["contacts"], "{what}: contacts differ");
+}
+
+/// `aggfab shape … | head -0`: stdout closed before the summary is printed. The run must not
+/// panic (Rust's runtime ignores SIGPIPE, so `println!` would panic with exit 1; `main` restores
+/// the default signal): it ends quietly, by SIGPIPE or successfully, and the STL written before
+/// the summary is complete.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_the_run_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let reference = dir.path().join("reference.stl");
+    run_ok(
+        aggfab()
+            .args(["shape", "tetrapod", "--resolution", "fine", "-o"])
+            .arg(&reference)
+            .stdout(Stdio::null()),
+    );
+    let out = dir.path().join("part.stl");
+    let mut child = aggfab()
+        .args(["shape", "tetrapod", "--resolution", "fine", "-o"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end at once: the summary comes after a fraction of a second of meshing.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        o.status.success() || o.status.signal() == Some(libc::SIGPIPE),
+        "{:?}: {stderr}",
+        o.status
+    );
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(&reference).unwrap()
+    );
+}
+
+/// Every file under `dir`, relative path → bytes.
+fn tree(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if let Ok(bytes) = std::fs::read(&p) {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().to_string();
+                out.insert(rel, bytes);
+            }
+        }
+    }
+    out
+}
+
+/// `aggfab run` (shape → slice → thermal → compensate, about half a second) killed 14 times at
+/// random moments, every other time with `--force` (finished stages are then replaced): after
+/// each kill the scene file is untouched, every published output and every finished stage
+/// directory (one holding `result.json`) is byte for byte what the completed run ends with, and
+/// anything else is a temporary (`.<name>.aggfab-tmp-<pid>` at the top, `.<stage>-….tmp-…` in
+/// the cache) that the completed run removes.
+#[test]
+fn run_killed_at_random_moments_leaves_only_complete_outputs_and_stages() {
+    let mut rng = Rng::from_clock();
+    let seed = rng.0;
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.toml");
+    let scene_text = "goals = [\"stl\", \"gcode\", \"thermal\", \"compensated_stl\"]\n[part]\nshape = \"tetrapod\"\n";
+    std::fs::write(&scene, scene_text).unwrap();
+    let out = dir.path().join("out");
+    let run = |force: bool| {
+        let mut c = aggfab();
+        c.arg("run").arg(&scene).arg("--out").arg(&out);
+        if force {
+            c.arg("--force");
+        }
+        c.stdout(Stdio::null()).stderr(Stdio::null());
+        c
+    };
+    let published = [
+        "part.stl",
+        "part.gcode",
+        "thermal.csv",
+        "thermal.svg",
+        "part-compensated.stl",
+        "summary.json",
+    ];
+    // One complete run for the timing (in a scratch directory, so the kills start from nothing).
+    let scratch = tempfile::tempdir().unwrap();
+    let full = run_ok(
+        aggfab()
+            .arg("run")
+            .arg(&scene)
+            .arg("--out")
+            .arg(scratch.path())
+            .stdout(Stdio::null()),
+    );
+    let mut seen: Vec<(String, std::collections::BTreeMap<String, Vec<u8>>)> = Vec::new();
+    let mut killed_runs = 0;
+    for k in 0..14 {
+        let what = format!("seed {seed}, kill {k}");
+        let child = run(k % 2 == 1).spawn().unwrap();
+        std::thread::sleep(full.mul_f64(1.2 * rng.uniform()));
+        killed_runs += kill(child) as usize;
+        assert_eq!(
+            std::fs::read_to_string(&scene).unwrap(),
+            scene_text,
+            "{what}"
+        );
+        if !out.exists() {
+            continue;
+        }
+        for name in names(&out) {
+            if name == ".aggfab-cache" {
+                continue;
+            }
+            assert!(
+                published.contains(&name.as_str())
+                    || published.iter().any(|p| is_temporary(&name, p)),
+                "{what}: unexpected file {name} in the output directory"
+            );
+        }
+        let cache = out.join(".aggfab-cache");
+        if cache.exists() {
+            for name in names(&cache) {
+                let p = cache.join(&name);
+                if name.starts_with('.') {
+                    assert!(
+                        name.contains(".tmp-"),
+                        "{what}: unexpected {name} in the cache"
+                    );
+                } else if p.join("result.json").is_file() {
+                    seen.push((format!(".aggfab-cache/{name}"), tree(&p)));
+                } else {
+                    panic!("{what}: stage directory {name} without its result.json");
+                }
+            }
+        }
+        let top: std::collections::BTreeMap<String, Vec<u8>> = published
+            .iter()
+            .filter(|p| **p != "summary.json")
+            .filter_map(|p| std::fs::read(out.join(p)).ok().map(|b| (p.to_string(), b)))
+            .collect();
+        seen.push((String::new(), top));
+        if let Ok(s) = std::fs::read(out.join("summary.json")) {
+            serde_json::from_slice::<serde_json::Value>(&s)
+                .unwrap_or_else(|e| panic!("{what}: summary.json is not whole: {e}"));
+        }
+    }
+    eprintln!("run: seed {seed}, 14 starts, {killed_runs} killed before they finished");
+    assert!(
+        killed_runs >= 3,
+        "seed {seed}: too few kills landed inside a run"
+    );
+    run_ok(&mut run(false));
+    let mut left = names(&out);
+    left.retain(|n| n != ".aggfab-cache");
+    let mut want: Vec<String> = published.iter().map(|s| s.to_string()).collect();
+    want.sort();
+    assert_eq!(
+        left, want,
+        "seed {seed}: temporaries left after a completed run"
+    );
+    let cache = out.join(".aggfab-cache");
+    assert!(
+        names(&cache).iter().all(|n| !n.starts_with('.')),
+        "seed {seed}"
+    );
+    for (prefix, files) in &seen {
+        let base = if prefix.is_empty() {
+            out.clone()
+        } else {
+            out.join(prefix)
+        };
+        if !base.exists() {
+            continue; // a stage directory superseded since (none here: the scene never changes)
+        }
+        for (rel, bytes) in files {
+            let now = std::fs::read(base.join(rel))
+                .unwrap_or_else(|e| panic!("seed {seed}: {prefix}/{rel} gone: {e}"));
+            assert!(
+                &now == bytes,
+                "seed {seed}: {prefix}/{rel} seen after a kill differs from the completed run's"
+            );
+        }
+    }
 }

@@ -1,14 +1,8 @@
-//! Arbitrary text into the scene and profile parsers: errors are fine, panics are not.
+//! Fuzz target `scene_parser`: arbitrary text into the `aggfab run` scene parser and its preflight.
+//! The check itself is `checks::scene_parser` (fuzz/checks.rs), shared with tests/fuzz_regressions.rs.
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
+#[path = "../checks.rs"]
+mod checks;
 
-fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
-    if let Ok(scene) = aggfab::pipeline::Scene::parse(text, "fuzz", None) {
-        let _ = aggfab::pipeline::plan(&scene);
-    }
-    if let Ok(table) = aggfab::profile::parse_table(text, "fuzz") {
-        let _ = aggfab::profile::check_sections(&table, &["feedstock", "print"], "fuzz");
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::scene_parser::check(data));

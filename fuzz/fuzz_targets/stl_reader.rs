@@ -1,13 +1,8 @@
-//! Arbitrary bytes into the STL reader, then the mesh checks: must never panic.
+//! Fuzz target `stl_reader`: arbitrary bytes into the STL reader (binary and ASCII) and the mesh checks.
+//! The check itself is `checks::stl_reader` (fuzz/checks.rs), shared with tests/fuzz_regressions.rs.
 #![no_main]
 
-use libfuzzer_sys::fuzz_target;
+#[path = "../checks.rs"]
+mod checks;
 
-fuzz_target!(|data: &[u8]| {
-    if let Ok(stl) = aggfab::geometry::stl::parse_stl(data) {
-        let mesh = aggfab::geometry::Mesh::from_soup(&stl.triangles);
-        let _ = mesh.topology();
-        let _ = mesh.signed_volume_mm3();
-        let _ = mesh.aabb();
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::stl_reader::check(data));

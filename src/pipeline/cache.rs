@@ -97,10 +97,20 @@ where
             return Err(e);
         }
     };
+    // A forced rerun replaces a finished directory. Deleting it in place could be interrupted
+    // with `result.json` still there and other files gone, which the next run would take for
+    // finished: it is moved aside in one step first (a `.tmp-` name that `sweep` removes).
+    let old = root.join(format!(".{stage}-{hash}.tmp-old-{}", std::process::id()));
     if dir.exists() {
-        fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, "replace the old stage result", e))?;
+        if old.exists() {
+            let _ = fs::remove_dir_all(&old);
+        }
+        fs::rename(&dir, &old).map_err(|e| Error::io(&dir, "replace the old stage result", e))?;
     }
     fs::rename(&tmp, &dir).map_err(|e| Error::io(&dir, "move the finished stage into place", e))?;
+    if old.exists() {
+        let _ = fs::remove_dir_all(&old);
+    }
     Ok(Cached {
         value,
         hash,

@@ -146,6 +146,63 @@ pub fn execute(runner: &mut Runner<'_>, stages: &[StageId]) -> Result<Outputs> {
     Ok(out)
 }
 
+/// Checks, before the output directory is touched, every input the planned stages will read:
+/// the part (STL parsed, or the shape parameters resolved), the print, material and furnace
+/// profiles, and the DEM scene. A scene that names a missing file or gives contradictory
+/// parameters is then refused with one error and no output (issue 7); the stages still check
+/// what only their computation can tell (an unrepairable mesh, an unstable packing).
+pub fn preflight(scene: &Scene, stages: &[StageId]) -> Result<()> {
+    let origin = scene.origin.as_str();
+    let part = &scene.part;
+    let pd = part.pd.unwrap_or([0.0, 0.0, 1.0]);
+    print_frame(pd).map_err(|e| scoped(origin, "[part] pd", e))?;
+    if let Some(stl) = &part.stl {
+        geometry::stl::read_stl_file(stl).map_err(|e| scoped(origin, "[part] stl", e))?;
+    } else {
+        let kind: ShapeKind = part
+            .shape
+            .as_deref()
+            .unwrap_or("tetrahedron")
+            .parse()
+            .map_err(|e| scoped(origin, "[part] shape", e))?;
+        let custom = match &part.capsules {
+            Some(p) => Some(
+                geometry::solve::read_custom(p)
+                    .map_err(|e| scoped(origin, "[part] capsules", e))?,
+            ),
+            None => None,
+        };
+        let req = ShapeRequest {
+            ar: part.ar,
+            dp_mm: part.dp_mm,
+            volume_mm3: part.volume_mm3,
+            sphericity: part.sphericity,
+            edge_mm: part.edge_mm,
+        };
+        let res = preset(scene).geometry.validate()?;
+        geometry::solve::resolve(kind, &req, custom, res)
+            .map_err(|e| scoped(origin, "[part]", e))?;
+    }
+    if stages.contains(&StageId::Slice) {
+        slice_settings(scene)?;
+    }
+    if stages.contains(&StageId::Thermal) {
+        if let Some(p) = &scene.print.material {
+            ThermalMaterial::from_toml_file(p)
+                .map_err(|e| scoped(origin, "[print] material", e))?;
+        }
+        if let Some(p) = &scene.furnace.program {
+            FurnaceProgram::from_toml_file(p)
+                .map_err(|e| scoped(origin, "[furnace] program", e))?;
+        }
+    }
+    if stages.contains(&StageId::Pack) {
+        scene_kind(scene)?;
+        strength_of(scene)?;
+    }
+    Ok(())
+}
+
 fn need<'a, T>(v: &'a Option<T>, name: &str) -> Result<&'a T> {
     v.as_ref().ok_or_else(|| {
         Error::Internal(format!(
