@@ -279,19 +279,17 @@ pub mod profiles {
             .map(|s| s.map(|s| s.validate("fuzz")));
         }
         for kind in [None, Some(SceneKind::Compress)] {
-            if let Ok(cfg) = SceneConfig::parse(text, "fuzz", kind) {
-                if let Ok(ts) = time_step(&cfg, sphere_spec()) {
-                    assert!(ts.dt_s.is_finite() && ts.dt_s > 0.0 && ts.dt_s <= ts.dt_stable_max_s);
-                }
+            if let Ok(cfg) = SceneConfig::parse(text, "fuzz", kind)
+                && let Ok(ts) = time_step(&cfg, sphere_spec())
+            {
+                assert!(ts.dt_s.is_finite() && ts.dt_s > 0.0 && ts.dt_s <= ts.dt_stable_max_s);
             }
         }
-        if std::fs::write(scratch(), text).is_ok() {
-            if let Ok(s) = SliceSettings::load(&[scratch().as_path()], &Overrides::default()) {
-                assert!(
-                    s.layer_height_mm > 0.0 && s.layer_height_mm <= s.printer.nozzle_diameter_mm
-                );
-                assert!(s.infill_spacing_mm(s.layer_height_mm) > 0.0);
-            }
+        if std::fs::write(scratch(), text).is_ok()
+            && let Ok(s) = SliceSettings::load(&[scratch().as_path()], &Overrides::default())
+        {
+            assert!(s.layer_height_mm > 0.0 && s.layer_height_mm <= s.printer.nozzle_diameter_mm);
+            assert!(s.infill_spacing_mm(s.layer_height_mm) > 0.0);
         }
     }
 }

@@ -24,6 +24,12 @@ const CORPUS: &[(&str, &str)] = &[
     ("unknown_scene.toml", "kind"),
     ("insertion_above_container.toml", "insertion_height_mm"),
     ("unknown_integrator.toml", "integrator"),
+    ("density-in-g-per-cm3.toml", "density_g_per_cm3"),
+    ("dt-in-ms.toml", "dt_ms"),
+    ("heavy-damping-auto-dt.toml", "stability limit"),
+    ("mu-too-large.toml", "mu"),
+    ("negative-mu.toml", "mu"),
+    ("restitution-below-least.toml", "0.1355"),
 ];
 
 #[test]

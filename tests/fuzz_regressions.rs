@@ -41,7 +41,7 @@ fn inputs(target: &str) -> Vec<PathBuf> {
                 entries
                     .flatten()
                     .map(|e| e.path())
-                    .filter(|p| p.is_file() && !p.extension().is_some_and(|x| x == "md")),
+                    .filter(|p| p.is_file() && p.extension().is_none_or(|x| x != "md")),
             );
         }
     }

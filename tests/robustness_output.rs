@@ -76,7 +76,7 @@ fn check_after_kill(
         if name == target {
             let got = std::fs::read(dir.join(&name)).unwrap();
             assert!(
-                allowed.iter().any(|a| *a == got.as_slice()),
+                allowed.contains(&got.as_slice()),
                 "{what}: {target} is neither the previous nor the complete new output ({} bytes)",
                 got.len()
             );
