@@ -121,6 +121,15 @@ pub fn bed_region(packing: &Packing) -> CylinderRegion {
     }
 }
 
+/// How far g(r) reaches: five volume-equivalent diameters (the first shells and their decay),
+/// but never more than 40 % of the bed's radius or half-height. Origins keep r_max from every
+/// wall (no edge correction), so a shallow fast-preset bed (1 D tall) would otherwise have no
+/// origin at all; the shorter range still shows the contact shell.
+fn rdf_range_m(region: &CylinderRegion, d_eq_m: f64) -> f64 {
+    let half_height = 0.5 * (region.z_max_m - region.z_min_m);
+    (5.0 * d_eq_m.max(1e-9)).min(0.4 * region.radius_m.min(half_height)).max(1e-9)
+}
+
 /// Analyses a packing. `sphericity` is the sintered shape's Ψ (for the permeability estimate).
 pub fn analyse(packing: &Packing, sphericity: f64) -> PackingAnalysis {
     let n = packing.bodies.len();
@@ -184,7 +193,7 @@ pub fn analyse(packing: &Packing, sphericity: f64) -> PackingAnalysis {
         forces: force_distribution(&particle_fn),
         stress_region,
         stress,
-        rdf: radial_distribution(&centres, &region, 5.0 * d_eq.max(1e-9), 50),
+        rdf: radial_distribution(&centres, &region, rdf_range_m(&region, d_eq), 50),
         permeability_m2: carman_kozeny_m2(sphericity, d_eq, eps),
         tortuosity: tortuosity(eps),
         sphericity,

@@ -28,13 +28,27 @@ pub struct Cached<T> {
     pub reused: bool,
 }
 
-/// Content hash of a key (any serialisable value), salted with aggfab's version so that a new
-/// release recomputes rather than trusts old results.
+/// The build that computes: aggfab's version and a hash of the running executable, so that a
+/// new release or a rebuilt development binary recomputes rather than trusts old results
+/// (physics may have changed without a version bump). Reading the binary once costs
+/// milliseconds; where it cannot be read the version alone is used.
+fn build_salt() -> &'static str {
+    static SALT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    SALT.get_or_init(|| {
+        let exe = std::env::current_exe().ok().and_then(|p| fs::read(p).ok());
+        match exe {
+            Some(bytes) => format!("{}+{}", env!("CARGO_PKG_VERSION"), &blake3::hash(&bytes).to_hex()[..16]),
+            None => env!("CARGO_PKG_VERSION").to_string(),
+        }
+    })
+}
+
+/// Content hash of a key (any serialisable value), salted with the build ([`build_salt`]).
 pub fn hash_key(stage: &str, key: &impl Serialize) -> Result<String> {
     let json = serde_json::to_vec(key)
         .map_err(|e| Error::Internal(format!("hashing the {stage} inputs: {e}")))?;
     let mut h = blake3::Hasher::new();
-    h.update(env!("CARGO_PKG_VERSION").as_bytes());
+    h.update(build_salt().as_bytes());
     h.update(b"\0");
     h.update(stage.as_bytes());
     h.update(b"\0");

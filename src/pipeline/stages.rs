@@ -626,6 +626,9 @@ fn pack_stage(runner: &mut Runner<'_>, sinter: &Cached<SinterResult>) -> Result<
             "wall_s": st.wall_s,
             "max_overlap_dp": st.max_overlap_dp,
             "stop_reason": st.stop_reason,
+            // What the DEM modelled (only what the scene needs: no rotation for frictionless
+            // spheres, no tangential springs at μ = 0).
+            "models": st.features,
         }),
     );
     Ok(done)
