@@ -127,7 +127,9 @@ pub fn bed_region(packing: &Packing) -> CylinderRegion {
 /// origin at all; the shorter range still shows the contact shell.
 fn rdf_range_m(region: &CylinderRegion, d_eq_m: f64) -> f64 {
     let half_height = 0.5 * (region.z_max_m - region.z_min_m);
-    (5.0 * d_eq_m.max(1e-9)).min(0.4 * region.radius_m.min(half_height)).max(1e-9)
+    (5.0 * d_eq_m.max(1e-9))
+        .min(0.4 * region.radius_m.min(half_height))
+        .max(1e-9)
 }
 
 /// Analyses a packing. `sphericity` is the sintered shape's Ψ (for the permeability estimate).

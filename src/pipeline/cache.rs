@@ -37,7 +37,11 @@ fn build_salt() -> &'static str {
     SALT.get_or_init(|| {
         let exe = std::env::current_exe().ok().and_then(|p| fs::read(p).ok());
         match exe {
-            Some(bytes) => format!("{}+{}", env!("CARGO_PKG_VERSION"), &blake3::hash(&bytes).to_hex()[..16]),
+            Some(bytes) => format!(
+                "{}+{}",
+                env!("CARGO_PKG_VERSION"),
+                &blake3::hash(&bytes).to_hex()[..16]
+            ),
             None => env!("CARGO_PKG_VERSION").to_string(),
         }
     })
