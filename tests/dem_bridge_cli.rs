@@ -1,6 +1,7 @@
 //! `aggfab validate` end to end (issue 5): the SPEC §4 sphere benchmark, the VTK exports read
 //! by an independent reader, the verdict's linear load scaling, and bad input.
 
+mod support;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -97,6 +98,12 @@ print(len(b.points), sum(len(x.data) for x in b.cells), sum(len(x.data) for x in
         out.join("bodies.vtk"),
         out.join("contacts.vtk")
     );
+    if !support::python_module("meshio", "meshio==5.3.5") {
+        eprintln!(
+            "python3 with meshio not available (pip install meshio): VTK reader check skipped"
+        );
+        return;
+    }
     match Command::new("python3").args(["-c", &script]).output() {
         Ok(o) if o.status.success() => {
             let text = String::from_utf8_lossy(&o.stdout).to_string();

@@ -2,6 +2,7 @@
 //! (SPEC §2), a cube against the bead model, layer counts, beads inside the outline, the
 //! independent G-code reader, numerical extremes.
 
+mod support;
 use aggfab::geometry::{self, Mesh, Resolution, ShapeKind, ShapeRequest};
 use aggfab::slicer::{
     self, Feature, Hollow, Overrides, SliceJob, SliceSettings, bead_area_mm2, slice_solid_job,
@@ -293,8 +294,10 @@ fn every_bead_stays_inside_the_slice_outline() {
 
 #[test]
 fn gcode_parses_in_an_independent_reader() {
-    // gcodeparser (PyPI, pinned in .ci/run) parses the file; the script recomputes layers,
-    // E per feature and the header/footer commands and compares them with SliceStats.
+    // gcodeparser (PyPI, pinned in .ci/run, installed here where missing) parses the file;
+    // the script recomputes layers, E per feature and the header/footer commands and compares
+    // them with SliceStats. A machine where it cannot be installed fails the test (exit 3).
+    support::python_module("gcodeparser", "gcodeparser==0.3.0");
     let mesh = study_tetrahedron();
     let s = settings(0.5);
     let j = job(&mesh, &s);
