@@ -205,3 +205,47 @@ fn an_interrupted_run_keeps_finished_stages_and_resumes_from_them() {
         .collect();
     assert!(leftovers.is_empty());
 }
+
+#[test]
+fn invalid_scenes_exit_2_naming_file_and_key_before_any_output() {
+    // Issue 6: unknown goal, missing profile, contradictory parameters, unreadable STL.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("broken.stl"), "solid x\nfacet junk\n").unwrap();
+    let cases = [
+        ("goals = [\"stl\", \"fly\"]\n", "goals"),
+        (
+            "goals = [\"gcode\"]\n[part]\nshape = \"tetrapod\"\n[print]\nprinter = \"missing.toml\"\n",
+            "missing.toml",
+        ),
+        (
+            "goals = [\"stl\"]\n[part]\nshape = \"tetrapod\"\nar = 4.5\ndp_mm = 4.0\nvolume_mm3 = 733.0\n",
+            "[part]",
+        ),
+        (
+            "goals = [\"gcode\"]\n[part]\nstl = \"broken.stl\"\n",
+            "broken.stl",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let scene = dir.path().join(format!("bad-{i}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let out = dir.path().join(format!("out-{i}"));
+        let o = aggfab(
+            &[
+                "run",
+                scene.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(
+            err.contains(needle) && err.contains("fix:"),
+            "{text}: {err}"
+        );
+        assert!(!out.exists(), "{text}: an output directory was made");
+    }
+}

@@ -88,13 +88,10 @@ pub fn read_custom(path: &std::path::Path) -> Result<CustomShapeFile> {
     Ok(file)
 }
 
-/// Resolves a request into a shape. `custom` is required for (and only for) `ShapeKind::Custom`.
-pub fn resolve(
-    kind: ShapeKind,
-    req: &ShapeRequest,
-    custom: Option<CustomShapeFile>,
-    res: Resolution,
-) -> Result<Shape> {
+/// The cheap checks of a request (finite, positive, in range, not over-determined), without
+/// solving anything: what [`resolve`] refuses before it starts, so a pipeline can refuse a
+/// scene before it runs any stage. `has_custom`: a capsule file is given.
+pub fn check_request(kind: ShapeKind, req: &ShapeRequest, has_custom: bool) -> Result<()> {
     for (name, v) in [
         ("--ar", req.ar),
         ("--dp", req.dp_mm),
@@ -140,9 +137,9 @@ pub fn resolve(
         }
     }
     if kind == ShapeKind::Custom {
-        return resolve_custom(req, custom, res);
+        return Ok(());
     }
-    if custom.is_some() {
+    if has_custom {
         return Err(Error::input(
             "--capsules",
             format!("a capsule file only applies to kind custom, not {kind}"),
@@ -157,7 +154,7 @@ pub fn resolve(
         ));
     }
     if kind == ShapeKind::Sphere {
-        return resolve_sphere(req, res);
+        return Ok(());
     }
     let given = [
         req.ar.is_some(),
@@ -184,6 +181,23 @@ pub fn resolve(
             "both set the aspect ratio",
             "give one of them and a size (--dp, --volume or --edge)",
         ));
+    }
+    Ok(())
+}
+
+/// Resolves a request into a shape. `custom` is required for (and only for) `ShapeKind::Custom`.
+pub fn resolve(
+    kind: ShapeKind,
+    req: &ShapeRequest,
+    custom: Option<CustomShapeFile>,
+    res: Resolution,
+) -> Result<Shape> {
+    check_request(kind, req, custom.is_some())?;
+    if kind == ShapeKind::Custom {
+        return resolve_custom(req, custom, res);
+    }
+    if kind == ShapeKind::Sphere {
+        return resolve_sphere(req, res);
     }
     let mut req = req.clone();
     fill_defaults(kind, &mut req);

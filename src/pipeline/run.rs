@@ -50,6 +50,8 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary> {
     if let Some(f) = opts.fidelity {
         scene.fidelity = f;
     }
+    let stages = plan(&scene);
+    super::stages::preflight(&scene, &stages)?;
     std::fs::create_dir_all(&opts.out_dir).map_err(|e| {
         Error::input(
             opts.out_dir.display().to_string(),
@@ -57,7 +59,6 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary> {
             "choose a writable --out directory",
         )
     })?;
-    let stages = plan(&scene);
     let mut runner = Runner {
         scene: &scene,
         opts,

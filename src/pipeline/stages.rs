@@ -146,6 +146,72 @@ pub fn execute(runner: &mut Runner<'_>, stages: &[StageId]) -> Result<Outputs> {
     Ok(out)
 }
 
+/// Refuses a bad scene before any stage runs or any output directory is made: every file the
+/// planned stages read is opened and parsed, shape parameters are checked (not solved), and the
+/// verdict's load must be there. The stages check again (they are also library entry points);
+/// this only moves the refusal before the work.
+pub fn preflight(scene: &Scene, stages: &[StageId]) -> Result<()> {
+    let origin = &scene.origin;
+    if stages.contains(&StageId::Shape) {
+        let part = &scene.part;
+        if let Some(pd) = part.pd {
+            print_frame(pd).map_err(|e| scoped(origin, "[part] pd", e))?;
+        }
+        match &part.stl {
+            Some(stl) => {
+                slicer::load_stl(stl)?;
+            }
+            None => {
+                let kind: ShapeKind = part
+                    .shape
+                    .as_deref()
+                    .unwrap_or("tetrahedron")
+                    .parse()
+                    .map_err(|e| scoped(origin, "[part] shape", e))?;
+                let req = ShapeRequest {
+                    ar: part.ar,
+                    dp_mm: part.dp_mm,
+                    volume_mm3: part.volume_mm3,
+                    sphericity: part.sphericity,
+                    edge_mm: part.edge_mm,
+                };
+                geometry::solve::check_request(kind, &req, part.capsules.is_some())
+                    .map_err(|e| scoped(origin, "[part]", e))?;
+                if let Some(c) = &part.capsules {
+                    geometry::solve::read_custom(c)?;
+                }
+            }
+        }
+    }
+    if stages.contains(&StageId::Slice) {
+        slice_settings(scene)?;
+    }
+    if stages.contains(&StageId::Thermal) {
+        if let Some(p) = &scene.print.material {
+            ThermalMaterial::from_toml_file(p)
+                .map_err(|e| scoped(origin, "[print] material", e))?;
+        }
+        if let Some(p) = &scene.furnace.program {
+            FurnaceProgram::from_toml_file(p)
+                .map_err(|e| scoped(origin, "[furnace] program", e))?;
+        }
+    }
+    if stages.contains(&StageId::Pack) {
+        scene_kind(scene)?;
+    }
+    if stages.contains(&StageId::Verdict) || stages.contains(&StageId::Pack) {
+        strength_of(scene)?;
+    }
+    if stages.contains(&StageId::Verdict) && scene.verdict.design_load_kpa.is_none() {
+        return Err(Error::input(
+            format!("{origin}: [verdict] design_load_kpa"),
+            "the verdict needs a design load",
+            "set design_load_kpa, e.g. 700",
+        ));
+    }
+    Ok(())
+}
+
 fn need<'a, T>(v: &'a Option<T>, name: &str) -> Result<&'a T> {
     v.as_ref().ok_or_else(|| {
         Error::Internal(format!(
