@@ -3,6 +3,7 @@
 pub mod analysis;
 pub mod export;
 pub mod forces;
+pub mod lammps;
 pub mod plots;
 pub mod sintered;
 pub mod stress;

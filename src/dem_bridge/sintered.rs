@@ -73,7 +73,7 @@ impl AnisotropicScale {
 }
 
 /// The DEM-ready sintered shape and the cost of approximating it with capsules.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SinteredShape {
     /// Capsules: axes mapped exactly, radii scaled by `radius_factor`.
     pub capsules: Vec<Capsule>,

@@ -120,11 +120,22 @@ fn expected_solid_fraction(convexity: f64) -> f64 {
     (0.6 * convexity.clamp(0.01, 1.0).sqrt()).clamp(0.05, 0.64)
 }
 
-/// Runs the bridge. `progress` receives the DEM's progress.
-pub fn validate(
-    req: &ValidateRequest,
-    progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
-) -> Result<Validation> {
+/// A validation's scene, prepared but not run: the body and the scene exactly as the DEM will
+/// run them (for [`validate`], and for decks of other engines: [`super::lammps`]).
+#[derive(Clone, Debug)]
+pub struct PreparedScene {
+    pub body_name: String,
+    pub sintered: Option<SinteredShape>,
+    pub metrics: crate::geometry::Metrics,
+    pub template: BodyTemplate,
+    pub cfg: SceneConfig,
+    pub count: usize,
+    pub preset: BridgePreset,
+}
+
+/// Prepares the scene of a validation request: sinters the body, sizes the bed, applies the
+/// preset and the material density.
+pub fn prepare(req: &ValidateRequest) -> Result<PreparedScene> {
     req.strength.validate("material profile")?;
     let (name, capsules, sintered) = match &req.body {
         BodySource::Shape { shape, scale } => {
@@ -214,6 +225,31 @@ pub fn validate(
         }
     }
     cfg.validate("scene")?;
+    Ok(PreparedScene {
+        body_name: name,
+        sintered,
+        metrics,
+        template,
+        cfg,
+        count,
+        preset,
+    })
+}
+
+/// Runs the bridge. `progress` receives the DEM's progress.
+pub fn validate(
+    req: &ValidateRequest,
+    progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
+) -> Result<Validation> {
+    let PreparedScene {
+        body_name: name,
+        sintered,
+        metrics,
+        template,
+        cfg,
+        count,
+        preset,
+    } = prepare(req)?;
     let opts = RunOptions {
         threads: req.threads,
         seed: req.seed,

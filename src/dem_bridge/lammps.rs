@@ -1,0 +1,99 @@
+//! The route to packings beyond one machine: an aggfab scene as a LAMMPS input deck of
+//! glued-sphere rigid bodies (`fix rigid/small`, `pair_style gran/hooke/history`, runnable under
+//! MPI), and the importer that reads LAMMPS's final state back into a [`crate::dem::Packing`] so
+//! that [`super::analysis::analyse`] and [`super::verdict::judge`] run on it unchanged.
+//!
+//! - [`glued`]: capsules → `k` spheres per capsule; per-sphere masses that carry the union's
+//!   mass, centre of mass and inertia; the shape error of the approximation ([`glued::departure`]);
+//! - [`plan`]: the scene's schedule (who enters when, where, how fast) without running it;
+//! - [`deck`]: the contact-law mapping, the data files, the input script, the manifest;
+//! - [`import`]: dumps → bodies (rigid fit of each molecule, rebuilt as capsules) and contacts.
+//!
+//! Method notes, the departure table and the validation against aggfab's DEM are in
+//! `docs/lammps.md`.
+
+pub mod deck;
+pub mod glued;
+pub mod import;
+pub mod plan;
+
+pub use deck::{Deck, DeckRequest, LammpsContact, SpheresPerCapsule, build_deck, write_deck};
+pub use glued::{Departure, GluedTemplate, MassFit, departure};
+pub use import::{ImportReport, Imported, import};
+pub use plan::{ScenePlan, plan_scene};
+
+use super::validate::{BridgePreset, PreparedScene, Validation};
+use super::verdict::{StrengthProfile, judge};
+use crate::dem::scene::BodySpec;
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// The deck of a prepared validation scene ([`super::validate::prepare`]).
+pub fn deck_of(
+    p: &PreparedScene,
+    fidelity: crate::dem::Fidelity,
+    spheres: SpheresPerCapsule,
+    seed: u64,
+) -> Result<Deck> {
+    let spec = BodySpec::single(p.template.clone(), p.count);
+    build_deck(
+        &p.cfg,
+        &spec,
+        &DeckRequest {
+            body_name: p.body_name.clone(),
+            sphericity: p.metrics.sphericity,
+            body_volume_mm3: p.metrics.volume_mm3,
+            sintered: p.sintered.clone(),
+            fidelity,
+            spheres,
+            seed,
+        },
+    )
+}
+
+/// Reads a LAMMPS run of a deck from `dir` and judges it as [`super::validate::validate`]
+/// judges aggfab's own packings.
+pub fn validate_from_lammps(
+    dir: &Path,
+    design_load_kpa: f64,
+    strength: &StrengthProfile,
+    powder_bed: bool,
+) -> Result<(Validation, ImportReport)> {
+    strength.validate("material profile")?;
+    let imported = import(dir)?;
+    let deck = &imported.deck;
+    let rho = deck.templates[0].density_kg_per_m3;
+    if (rho - strength.sintered_density_kg_per_m3).abs() > 1e-9 * rho {
+        return Err(Error::input(
+            "--material",
+            format!(
+                "the deck in {} was written for a sintered density of {rho} kg/m³, the material gives {}",
+                dir.display(),
+                strength.sintered_density_kg_per_m3
+            ),
+            "pass the --material the deck was written with",
+        ));
+    }
+    let analysis = super::analysis::analyse(&imported.packing, deck.sphericity);
+    let verdict = judge(
+        &imported.packing,
+        &analysis,
+        design_load_kpa,
+        strength,
+        powder_bed,
+    )?;
+    Ok((
+        Validation {
+            body_name: deck.body_name.clone(),
+            sintered: deck.sintered.clone(),
+            sphericity: deck.sphericity,
+            body_volume_mm3: deck.body_volume_mm3,
+            preset: BridgePreset::of(deck.fidelity),
+            count: deck.bodies.len(),
+            analysis,
+            verdict,
+            packing: imported.packing,
+        },
+        imported.report,
+    ))
+}

@@ -1,0 +1,720 @@
+//! The LAMMPS input deck of a scene: a data file of glued-sphere bodies, the input script that
+//! replays the scene's schedule, and a manifest that lets [`super::import`] rebuild aggfab's
+//! bodies from LAMMPS's dumps.
+//!
+//! Files written into the deck directory:
+//! - `in.aggfab`: the input script (SI units; `atom_style hybrid sphere bond` for per-atom
+//!   molecule ids; `fix rigid/small molecule` for bodies of several spheres, `fix nve/sphere`
+//!   for single spheres; `pair_style gran/hooke/history ... limit_damping`; `fix wall/gran
+//!   granular` floor and `zcylinder`; the piston as `fix wall/gran/region` on a moving plane);
+//! - `data.aggfab`: the bodies present at the start (the pour's first batch, or the compression
+//!   lattice); `batches/batch_NNNN.data`: each later pour batch, read with `read_data ... add
+//!   append` at its step;
+//! - `aggfab-deck.json`: the scene, templates, glued layouts, the schedule and the mapping;
+//! - after the run (written by LAMMPS): `final_atoms.dump`, `final_pairs.dump`,
+//!   `final_scene.txt`, `log.lammps`.
+//!
+//! **The contact law** (SPEC §4, [`crate::dem::law`]) maps onto `gran/hooke/history`
+//! (`F = Kn δ − m_eff γn vn`, `Ft = −(Kt ξ + m_eff γt vt)` capped at `μ |Fn|`, `m_eff` the
+//! reduced mass of the two *bodies*, which LAMMPS takes from `fix rigid/small`):
+//! `Kn = kn/2`, `Kt = kt/2` (SPEC's pair springs are two particle springs in series);
+//! `γn = ηn·sqrt(2 kn / m_ij)` and `γt = ηt·sqrt(2 kt / m_ij)` (LAMMPS's damping is mass-
+//! normalised; SPEC's is `ηn·sqrt(2 m_ij kn)`), evaluated for the reference pair of two bodies of
+//! the mean mass (`m_ij = m/2`) and for walls with `m_ij = m`; `limit_damping` keeps the normal
+//! force from pulling, as aggfab's `max(0, …)` does. Exact for a monodisperse scene; with
+//! polydispersity `p` the damping ratio of a pair of scales `s1, s2` is
+//! `ηn·sqrt(m_ij/m_ref)` ([`LammpsContact::eta_n_range`]). Differences that remain: a capsule
+//! pair touching along a line is one contact in aggfab and up to `k` sphere contacts in LAMMPS
+//! (stiffer by up to `k`); LAMMPS caps the tangential force with the total normal force, SPEC
+//! with its elastic part.
+
+use super::glued::{GluedTemplate, MassFit};
+use super::plan::{Protocol, ScenePlan, plan_scene};
+use crate::dem::scene::BodySpec;
+use crate::dem::{BodyTemplate, ContactLaw, Fidelity, SceneConfig, SceneKind, Vec3};
+use crate::dem_bridge::sintered::SinteredShape;
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Format version of `aggfab-deck.json`.
+pub const MANIFEST_VERSION: u32 = 1;
+pub const MANIFEST_FILE: &str = "aggfab-deck.json";
+pub const INPUT_FILE: &str = "in.aggfab";
+pub const DATA_FILE: &str = "data.aggfab";
+pub const ATOMS_DUMP: &str = "final_atoms.dump";
+pub const PAIRS_DUMP: &str = "final_pairs.dump";
+pub const SCENE_FILE: &str = "final_scene.txt";
+pub const LOG_FILE: &str = "log.lammps";
+
+/// Largest groove between neighbouring spheres that `auto` accepts, in capsule diameters.
+pub const AUTO_GROOVE_DP: f64 = 0.05;
+
+/// Atom types: spheres of multi-sphere (rigid) bodies, and single-sphere bodies.
+pub const TYPE_CLUMP: u32 = 1;
+pub const TYPE_LONE: u32 = 2;
+
+/// How many spheres per capsule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SpheresPerCapsule {
+    /// Per template, the fewest with grooves between neighbouring spheres no deeper than
+    /// [`AUTO_GROOVE_DP`] (spacing ≤ 0.87 r).
+    Auto,
+    Fixed(usize),
+}
+
+impl std::str::FromStr for SpheresPerCapsule {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        if s == "auto" {
+            return Ok(SpheresPerCapsule::Auto);
+        }
+        let bad = || {
+            Error::input(
+                "--lammps-spheres",
+                format!("'{s}' is not a number of spheres per capsule"),
+                "give auto or a whole number from 2 to 1000",
+            )
+        };
+        let k: usize = s.parse().map_err(|_| bad())?;
+        if !(super::glued::MIN_SPHERES_PER_CAPSULE..=super::glued::MAX_SPHERES_PER_CAPSULE)
+            .contains(&k)
+        {
+            return Err(bad());
+        }
+        Ok(SpheresPerCapsule::Fixed(k))
+    }
+}
+
+impl SpheresPerCapsule {
+    /// `k` for a template.
+    pub fn for_template(self, t: &BodyTemplate) -> usize {
+        match self {
+            SpheresPerCapsule::Fixed(k) => k,
+            SpheresPerCapsule::Auto => {
+                // Groove depth (r − sqrt(r² − s²/4)) ≤ g·2r  ⇔  s ≤ 2r·sqrt(1 − (1 − 2g)²).
+                let f = 2.0 * (1.0 - (1.0 - 2.0 * AUTO_GROOVE_DP).powi(2)).sqrt();
+                t.capsules
+                    .iter()
+                    .map(|c| {
+                        let len = (c.b_m - c.a_m).norm();
+                        ((len / (f * c.radius_m)).ceil() as usize + 1)
+                            .max(super::glued::MIN_SPHERES_PER_CAPSULE)
+                    })
+                    .max()
+                    .unwrap_or(super::glued::MIN_SPHERES_PER_CAPSULE)
+                    .min(super::glued::MAX_SPHERES_PER_CAPSULE)
+            }
+        }
+    }
+}
+
+/// SPEC §4's contact law in `gran/hooke/history` terms. SI.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LammpsContact {
+    pub kn_n_per_m: f64,
+    pub kt_n_per_m: f64,
+    /// Mass-normalised normal and tangential damping, 1/s (particle pairs).
+    pub gamma_n_per_s: f64,
+    pub gamma_t_per_s: f64,
+    pub mu: f64,
+    pub wall_gamma_n_per_s: f64,
+    pub wall_gamma_t_per_s: f64,
+    pub mu_wall: f64,
+    /// The body mass the damping is set for, kg (mean over the scene's templates).
+    pub reference_body_mass_kg: f64,
+    /// Damping ratio ηn that LAMMPS's constant γn gives to the lightest and heaviest pairs of
+    /// the scene (equal to SPEC's ηn when monodisperse).
+    pub eta_n_range: [f64; 2],
+    /// The SPEC law it came from.
+    pub law: ContactLaw,
+}
+
+impl LammpsContact {
+    /// The mapping for `law` with bodies of mean mass `m_ref_kg` and size scales in
+    /// `[1 − p, 1 + p]`.
+    pub fn from_law(law: &ContactLaw, m_ref_kg: f64, polydispersity: f64) -> LammpsContact {
+        let mij = 0.5 * m_ref_kg;
+        let lo = (1.0 - polydispersity).powf(1.5);
+        let hi = (1.0 + polydispersity).powf(1.5);
+        LammpsContact {
+            kn_n_per_m: 0.5 * law.kn_n_per_m,
+            kt_n_per_m: 0.5 * law.kt_n_per_m,
+            gamma_n_per_s: law.eta_n * (2.0 * law.kn_n_per_m / mij).sqrt(),
+            gamma_t_per_s: law.eta_t * (2.0 * law.kt_n_per_m / mij).sqrt(),
+            mu: law.mu,
+            wall_gamma_n_per_s: law.eta_n * (2.0 * law.kn_n_per_m / m_ref_kg).sqrt(),
+            wall_gamma_t_per_s: law.eta_t * (2.0 * law.kt_n_per_m / m_ref_kg).sqrt(),
+            mu_wall: law.mu_wall,
+            reference_body_mass_kg: m_ref_kg,
+            eta_n_range: [law.eta_n * lo, law.eta_n * hi],
+            law: *law,
+        }
+    }
+
+    /// Damping ratio this mapping gives a pair of reduced mass `m_ij_kg` (SPEC's ηn when
+    /// `m_ij` is the reference pair's).
+    pub fn eta_n_for(&self, m_ij_kg: f64) -> f64 {
+        self.gamma_n_per_s * (m_ij_kg / (2.0 * self.law.kn_n_per_m)).sqrt()
+    }
+}
+
+/// One body of the deck: its molecule id and atom ids.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DeckBody {
+    pub template: u32,
+    pub scale: f64,
+    /// LAMMPS molecule id (= body index + 1).
+    pub mol: u64,
+    /// First atom id; the body's atoms are `first_atom .. first_atom + atoms`.
+    pub first_atom: u64,
+    pub atoms: u32,
+}
+
+/// Everything the importer needs, as `aggfab-deck.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Deck {
+    pub version: u32,
+    pub body_name: String,
+    /// Ψ of the capsule body (for the permeability estimate of the analysis).
+    pub sphericity: f64,
+    pub body_volume_mm3: f64,
+    pub sintered: Option<SinteredShape>,
+    pub fidelity: Fidelity,
+    pub scene: SceneConfig,
+    pub templates: Vec<BodyTemplate>,
+    pub glued: Vec<GluedTemplate>,
+    pub plan: ScenePlan,
+    pub bodies: Vec<DeckBody>,
+    pub contact: LammpsContact,
+    pub atoms: u64,
+    pub skin_m: f64,
+    /// `comm_modify cutoff`: reaches across a whole body plus the pair cutoff and skin, m.
+    pub comm_cutoff_m: f64,
+    /// Simulation box [lo, hi] per axis, m.
+    pub box_m: [[f64; 2]; 3],
+    pub warnings: Vec<String>,
+}
+
+/// What to put into a deck besides the scene.
+#[derive(Clone, Debug)]
+pub struct DeckRequest {
+    pub body_name: String,
+    pub sphericity: f64,
+    pub body_volume_mm3: f64,
+    pub sintered: Option<SinteredShape>,
+    pub fidelity: Fidelity,
+    pub spheres: SpheresPerCapsule,
+    pub seed: u64,
+}
+
+/// Builds the deck of `cfg` with `spec`'s bodies.
+pub fn build_deck(cfg: &SceneConfig, spec: &BodySpec, req: &DeckRequest) -> Result<Deck> {
+    let plan = plan_scene(cfg, spec, req.seed)?;
+    let glued: Vec<GluedTemplate> = spec
+        .templates
+        .iter()
+        .enumerate()
+        .map(|(i, t)| GluedTemplate::build(i as u32, t, req.spheres.for_template(t)))
+        .collect::<Result<_>>()?;
+    let poly = cfg.particles.polydispersity;
+    let wsum: f64 = spec.weights.iter().sum();
+    let m_ref = spec
+        .templates
+        .iter()
+        .zip(&spec.weights)
+        .map(|(t, w)| t.mass_kg * w / wsum)
+        .sum::<f64>()
+        // E[s³] for s uniform in [1 − p, 1 + p].
+        * (1.0 + poly * poly);
+    let contact = LammpsContact::from_law(&cfg.law(), m_ref, poly);
+    let clump = |t: u32| glued[t as usize].spheres.len() > 1;
+    let first = plan.batches[0];
+    if plan.bodies.iter().any(|b| clump(b.template))
+        && !plan.bodies[first.first..first.first + first.count]
+            .iter()
+            .any(|b| clump(b.template))
+    {
+        return Err(Error::input(
+            "bodies",
+            "the first batch has only single-sphere bodies but later ones have clusters",
+            "give the cluster templates a larger weight, or deck spheres and clusters separately",
+        ));
+    }
+    let mut bodies = Vec::with_capacity(plan.bodies.len());
+    let mut next_atom = 1u64;
+    for (i, b) in plan.bodies.iter().enumerate() {
+        let n = glued[b.template as usize].spheres.len() as u32;
+        bodies.push(DeckBody {
+            template: b.template,
+            scale: b.scale,
+            mol: i as u64 + 1,
+            first_atom: next_atom,
+            atoms: n,
+        });
+        next_atom += n as u64;
+    }
+    let smax = 1.0 + poly;
+    let r_max = glued
+        .iter()
+        .flat_map(|g| g.spheres.iter().map(|s| s.radius_m))
+        .fold(0.0, f64::max)
+        * smax;
+    let extent = glued.iter().map(|g| g.extent_m()).fold(0.0, f64::max) * smax;
+    let dp_min = spec
+        .templates
+        .iter()
+        .map(|t| t.dp_min_m)
+        .fold(f64::INFINITY, f64::min)
+        * (1.0 - poly);
+    let skin = cfg.time.skin_per_dp * dp_min;
+    // rigid/small: a body's atoms lie within twice its extent of the atom that owns it.
+    let comm_cutoff = 2.0 * extent + 2.0 * r_max + skin;
+    let rc = plan.container_radius_m;
+    let margin = 2.0 * r_max + skin;
+    let z_top_plan = plan
+        .bodies
+        .iter()
+        .map(|b| b.position_m.z)
+        .fold(0.0, f64::max)
+        + extent;
+    let z_hi = z_top_plan.max(cfg.container.height_mm.unwrap_or(0.0) * 1e-3) + 2.0 * extent;
+    let box_m = [
+        [-rc - margin, rc + margin],
+        [-rc - margin, rc + margin],
+        [-margin, z_hi],
+    ];
+    let mut warnings = Vec::new();
+    for g in &glued {
+        if g.fit != MassFit::MassComInertia {
+            warnings.push(format!(
+                "template {}: the sphere masses reproduce the union's {} only; rigid/small's inertia is off by {:.1} %",
+                g.template,
+                match g.fit {
+                    MassFit::MassCom => "mass and centre of mass",
+                    _ => "mass",
+                },
+                100.0 * g.inertia_rel_error
+            ));
+        }
+    }
+    if poly > 0.0 {
+        warnings.push(format!(
+            "polydispersity {poly}: LAMMPS's mass-normalised damping gives pairs damping ratios from {:.3} to {:.3} where SPEC has {:.3} for all",
+            contact.eta_n_range[0], contact.eta_n_range[1], cfg.law().eta_n
+        ));
+    }
+    Ok(Deck {
+        version: MANIFEST_VERSION,
+        body_name: req.body_name.clone(),
+        sphericity: req.sphericity,
+        body_volume_mm3: req.body_volume_mm3,
+        sintered: req.sintered.clone(),
+        fidelity: req.fidelity,
+        scene: cfg.clone(),
+        templates: spec.templates.clone(),
+        glued,
+        plan,
+        bodies,
+        contact,
+        atoms: next_atom - 1,
+        skin_m: skin,
+        comm_cutoff_m: comm_cutoff,
+        box_m,
+        warnings,
+    })
+}
+
+/// World positions, radii and masses of body `i`'s spheres at its insertion.
+pub fn body_spheres(deck: &Deck, i: usize) -> Vec<(Vec3, f64, f64)> {
+    let ins = &deck.plan.bodies[i];
+    let g = &deck.glued[ins.template as usize];
+    let r = ins.orientation.matrix();
+    let s = ins.scale;
+    g.spheres
+        .iter()
+        .map(|sp| {
+            let p = ins.position_m + crate::dem::rotation::mat_vec(&r, &(sp.centre_m * s));
+            (p, sp.radius_m * s, sp.mass_kg * s * s * s)
+        })
+        .collect()
+}
+
+fn atom_type(deck: &Deck, template: u32) -> u32 {
+    if deck.glued[template as usize].spheres.len() > 1 {
+        TYPE_CLUMP
+    } else {
+        TYPE_LONE
+    }
+}
+
+/// The data file holding bodies `first .. first + count` (atom and molecule ids from 1: a later
+/// batch is read with `add append`, which offsets both by what is already there).
+pub fn data_file(deck: &Deck, first: usize, count: usize, title: &str) -> String {
+    let atoms: u64 = deck.bodies[first..first + count]
+        .iter()
+        .map(|b| b.atoms as u64)
+        .sum();
+    let mut s = String::new();
+    let _ = writeln!(s, "LAMMPS data file written by aggfab: {title}\n");
+    let _ = writeln!(s, "{atoms} atoms\n2 atom types\n");
+    for (k, ax) in ["x", "y", "z"].iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:e} {:e} {ax}lo {ax}hi",
+            deck.box_m[k][0], deck.box_m[k][1]
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nAtoms # hybrid\n\n# atom-id type x y z diameter density molecule-id"
+    );
+    let mut id = 0u64;
+    let mut vel = String::new();
+    for (m, i) in (first..first + count).enumerate() {
+        let ins = &deck.plan.bodies[i];
+        let ty = atom_type(deck, ins.template);
+        let v = ins.velocity_m_per_s;
+        for (p, r, mass) in body_spheres(deck, i) {
+            id += 1;
+            let density = mass / (4.0 / 3.0 * std::f64::consts::PI * r * r * r);
+            let _ = writeln!(
+                s,
+                "{id} {ty} {:e} {:e} {:e} {:e} {:e} {}",
+                p.x,
+                p.y,
+                p.z,
+                2.0 * r,
+                density,
+                m + 1
+            );
+            let _ = writeln!(vel, "{id} {:e} {:e} {:e} 0 0 0", v.x, v.y, v.z);
+        }
+    }
+    let _ = write!(s, "\nVelocities\n\n{vel}");
+    s
+}
+
+fn batch_file(b: usize) -> String {
+    format!("batches/batch_{b:04}.data")
+}
+
+/// The input script.
+pub fn input_script(deck: &Deck) -> String {
+    let c = &deck.contact;
+    let cfg = &deck.scene;
+    let plan = &deck.plan;
+    let n = deck.bodies.len();
+    let has_clumps = deck.glued.iter().any(|g| g.spheres.len() > 1);
+    let has_loners = deck.glued.iter().any(|g| g.spheres.len() == 1);
+    let ks: Vec<String> = deck
+        .glued
+        .iter()
+        .map(|g| g.spheres_per_capsule.to_string())
+        .collect();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# aggfab → LAMMPS: the {} scene of {n} {} bodies as glued spheres ({} per capsule), {} atoms.",
+        plan.kind.name(),
+        deck.body_name,
+        ks.join("/"),
+        deck.atoms
+    );
+    let _ = writeln!(
+        s,
+        "# Written by aggfab {} (docs/lammps.md). Run in this directory:",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        s,
+        "#   mpirun --allow-run-as-root -np 2 lmp -in {INPUT_FILE} -log {LOG_FILE}"
+    );
+    let _ = writeln!(
+        s,
+        "# then read the result back: aggfab validate --from-lammps <this directory> --json"
+    );
+    let _ = writeln!(
+        s,
+        "# SPEC §4 law → gran/hooke/history: Kn = kn/2, Kt = kt/2, γ = η·sqrt(2k/m_ij) (mass-normalised; m_ij = {:.6e} kg pairs, {:.6e} kg walls).",
+        0.5 * c.reference_body_mass_kg,
+        c.reference_body_mass_kg
+    );
+    let _ = writeln!(
+        s,
+        "# Per-sphere densities make each body's summed sphere mass, centre of mass and inertia those of its capsule union."
+    );
+    s.push_str(
+        "\n# MPI grid: the container is a vertical cylinder, so split across it, never along z.\n\
+variable        px index *\nvariable        py index *\nvariable        pz index 1\n\n",
+    );
+    s.push_str("units           si\natom_style      hybrid sphere bond\natom_modify     map array\nboundary        f f f\nprocessors      ${px} ${py} ${pz}\nnewton          off\n");
+    let _ = writeln!(
+        s,
+        "comm_modify     vel yes cutoff {:e}    # > 2 × body extent + pair cutoff + skin",
+        deck.comm_cutoff_m
+    );
+    let _ = writeln!(s, "read_data       {DATA_FILE}");
+    s.push_str("mass            * 1.0    # required by atom_style hybrid; per-atom masses (densities) rule\n\n");
+    let _ = writeln!(
+        s,
+        "pair_style      gran/hooke/history {:e} {:e} {:e} {:e} {} 1 limit_damping",
+        c.kn_n_per_m, c.kt_n_per_m, c.gamma_n_per_s, c.gamma_t_per_s, c.mu
+    );
+    s.push_str("pair_coeff      * *\n");
+    let _ = writeln!(s, "neighbor        {:e} bin", deck.skin_m);
+    s.push_str("neigh_modify    delay 0 every 1 check yes exclude molecule/intra all\n");
+    let _ = writeln!(s, "timestep        {:e}\n", plan.dt_s);
+    let _ = writeln!(
+        s,
+        "group           clumps type {TYPE_CLUMP}\ngroup           loners type {TYPE_LONE}"
+    );
+    let _ = writeln!(
+        s,
+        "fix             grav all gravity {} vector 0 0 -1",
+        cfg.time.gravity_m_per_s2
+    );
+    let wall = |style_args: &str, extra: &str| -> String {
+        if c.wall_gamma_n_per_s > 0.0 {
+            format!(
+                "wall/gran{extra} granular hooke {:e} {:e} tangential linear_history {:e} {:e} {} damping mass_velocity limit_damping {style_args} contacts",
+                c.kn_n_per_m,
+                c.wall_gamma_n_per_s,
+                c.kt_n_per_m,
+                c.wall_gamma_t_per_s / c.wall_gamma_n_per_s,
+                c.mu_wall
+            )
+        } else {
+            format!(
+                "wall/gran{extra} hooke/history {:e} {:e} 0 {:e} {} 1 {style_args} contacts",
+                c.kn_n_per_m, c.kt_n_per_m, c.wall_gamma_t_per_s, c.mu_wall
+            )
+        }
+    };
+    let _ = writeln!(
+        s,
+        "fix             floor all {}",
+        wall("zplane 0.0 NULL", "")
+    );
+    let _ = writeln!(
+        s,
+        "fix             cyl all {}",
+        wall(&format!("zcylinder {:e}", plan.container_radius_m), "")
+    );
+    let clumps_at_start = deck.bodies[..plan.batches[0].count]
+        .iter()
+        .any(|b| atom_type(deck, b.template) == TYPE_CLUMP);
+    if clumps_at_start {
+        s.push_str("fix             rig clumps rigid/small molecule\n");
+    }
+    if has_loners {
+        s.push_str("fix             nvs loners nve/sphere\n");
+    }
+    // Kinetic energy per body (translation + rotation), for the settle criterion.
+    let mut ke_terms = Vec::new();
+    if has_clumps {
+        s.push_str("compute         kerig clumps ke/rigid rig\ncompute         errig clumps erotate/rigid rig\n");
+        ke_terms.push("c_kerig+c_errig");
+    }
+    if has_loners {
+        s.push_str("compute         kelon loners ke\ncompute         erlon loners erotate/sphere\n");
+        ke_terms.push("c_kelon+c_erlon");
+    }
+    let _ = writeln!(
+        s,
+        "variable        ke_body equal ({})/{n}",
+        ke_terms.join("+")
+    );
+    s.push_str("variable        zt atom z+radius\ncompute         ztop all reduce max v_zt\ncompute         floorfz all reduce sum f_floor[4]\n");
+    let thermo_every = ((0.01 / plan.dt_s).round() as u64).max(1);
+    s.push_str("thermo_style    custom step time atoms v_ke_body c_ztop c_floorfz\nthermo_modify   lost error norm no\n");
+    let _ = writeln!(s, "thermo          {thermo_every}\n");
+
+    let mut step = 0u64;
+    match plan.protocol {
+        Protocol::Pour {
+            settle_min_steps,
+            settle_max_steps,
+            settle_ke_per_body_j,
+        } => {
+            let mut rigid_defined = clumps_at_start;
+            let nb = plan.batches.len();
+            for (bi, b) in plan.batches.iter().enumerate().skip(1) {
+                let clumps_now = deck.bodies[b.first..b.first + b.count]
+                    .iter()
+                    .any(|x| atom_type(deck, x.template) == TYPE_CLUMP);
+                let _ = writeln!(
+                    s,
+                    "# batch {} of {nb}: bodies {}..{} at t = {:.6} s (step {})",
+                    bi + 1,
+                    b.first + 1,
+                    b.first + b.count,
+                    b.time_s,
+                    b.step
+                );
+                let _ = writeln!(s, "run             {}", b.step - step);
+                step = b.step;
+                // rigid/small makes its bodies when it is defined: redefine it over the grown
+                // group (it takes each body's motion from its atoms, so nothing is lost).
+                if rigid_defined {
+                    s.push_str("unfix           rig\n");
+                }
+                let _ = writeln!(s, "read_data       {} add append", batch_file(bi));
+                let _ = writeln!(
+                    s,
+                    "group           clumps type {TYPE_CLUMP}\ngroup           loners type {TYPE_LONE}"
+                );
+                if rigid_defined || clumps_now {
+                    s.push_str("fix             rig clumps rigid/small molecule\n");
+                    rigid_defined = true;
+                }
+            }
+            let _ = writeln!(
+                s,
+                "\n# settle: at least {settle_min_steps} steps after the last batch, then until the kinetic energy per body < {settle_ke_per_body_j:e} J, at most {settle_max_steps} steps"
+            );
+            let _ = writeln!(s, "run             {settle_min_steps}");
+            let _ = writeln!(
+                s,
+                "fix             halt all halt 10 v_ke_body < {settle_ke_per_body_j:e} error continue"
+            );
+            let _ = writeln!(
+                s,
+                "run             {}",
+                settle_max_steps.saturating_sub(settle_min_steps)
+            );
+            s.push_str("unfix           halt\n");
+            let _ = writeln!(
+                s,
+                "variable        settled equal v_ke_body<{settle_ke_per_body_j:e}"
+            );
+            s.push_str("variable        piston_z equal -1\nvariable        fpist equal 0\n");
+        }
+        Protocol::Compress {
+            settle_steps,
+            piston_gap_m,
+            piston_speed_m_per_s,
+            target_force_n,
+            approach_max_steps,
+            hold_steps,
+        } => {
+            let _ = writeln!(s, "# settle for {settle_steps} steps");
+            let _ = writeln!(s, "run             {settle_steps}\n");
+            let _ = writeln!(
+                s,
+                "# the piston: {piston_gap_m:e} m above the bed, down at {piston_speed_m_per_s} m/s until the packing pushes with {target_force_n} N"
+            );
+            let _ = writeln!(
+                s,
+                "variable        zp0 equal $(c_ztop+{piston_gap_m:e})\nvariable        pdz equal -{piston_speed_m_per_s:e}*(step-$(step))*dt\nvariable        piston_z equal v_zp0+v_pdz"
+            );
+            s.push_str("region          pist plane 0 0 ${zp0} 0 0 -1 side in move NULL NULL v_pdz units box\n");
+            let _ = writeln!(s, "fix             pist all {}", wall("region pist", "/region"));
+            s.push_str("compute         pistfz all reduce sum f_pist[4]\nvariable        fpist equal -c_pistfz\n");
+            s.push_str("thermo_style    custom step time atoms v_ke_body c_ztop c_floorfz v_piston_z v_fpist\n");
+            let _ = writeln!(
+                s,
+                "fix             halt all halt 1 v_fpist >= {target_force_n:e} error continue"
+            );
+            let _ = writeln!(s, "run             {approach_max_steps}");
+            s.push_str("unfix           halt\n");
+            let _ = writeln!(
+                s,
+                "variable        settled equal v_fpist>={target_force_n:e}"
+            );
+            if hold_steps > 0 {
+                s.push_str("# hold the piston still\nvariable        zhold equal $(v_piston_z)\nunfix           pist\nregion          pist delete\nvariable        piston_z equal v_zhold\n");
+                s.push_str("region          pist plane 0 0 ${zhold} 0 0 -1 side in units box\n");
+                let _ = writeln!(s, "fix             pist all {}", wall("region pist", "/region"));
+                let _ = writeln!(s, "run             {hold_steps}");
+            }
+        }
+    }
+    // The final state, for aggfab's importer.
+    let piston_cols = if plan.kind == SceneKind::Compress {
+        " f_pist[1] f_pist[2] f_pist[3] f_pist[4]"
+    } else {
+        ""
+    };
+    let _ = writeln!(
+        s,
+        "\n# --- final state for `aggfab validate --from-lammps` (forces at this state; springs not advanced)"
+    );
+    s.push_str("compute         pid all property/local patom1 patom2\ncompute         pfo all pair/local dist force fx fy fz p1 p2 p3\n");
+    let _ = writeln!(
+        s,
+        "dump            pairs all local 1 {PAIRS_DUMP} index c_pid[1] c_pid[2] c_pfo[1] c_pfo[2] c_pfo[3] c_pfo[4] c_pfo[5] c_pfo[6] c_pfo[7]"
+    );
+    s.push_str("dump_modify     pairs format float %.17g\nrun             0\nundump          pairs\n");
+    let _ = writeln!(
+        s,
+        "write_dump      all custom {ATOMS_DUMP} id mol type radius x y z vx vy vz omegax omegay omegaz f_floor[1] f_floor[2] f_floor[3] f_floor[4] f_cyl[1] f_cyl[2] f_cyl[3] f_cyl[4]{piston_cols} modify sort id format float %.17g"
+    );
+    let _ = writeln!(
+        s,
+        "print           \"\"\"aggfab-lammps-final {MANIFEST_VERSION}\nstep $(step)\ntime_s $(time:%.17g)\natoms $(atoms)\nkinetic_energy_per_body_j $(v_ke_body:%.17g)\nfloor_force_n $(c_floorfz:%.17g)\npiston_z_m $(v_piston_z:%.17g)\npiston_force_n $(v_fpist:%.17g)\nsettled $(v_settled)\nranks $(nprocs)\"\"\" file {SCENE_FILE}"
+    );
+    s
+}
+
+/// Writes the deck into `dir` (created if missing; existing deck files are replaced, inputs
+/// never). Returns the files written.
+pub fn write_deck(dir: &Path, deck: &Deck, inputs: &[&Path]) -> Result<Vec<PathBuf>> {
+    let batches_dir = dir.join("batches");
+    std::fs::create_dir_all(&batches_dir).map_err(|e| {
+        Error::input(
+            dir.display().to_string(),
+            format!("cannot create the deck directory ({e})"),
+            "choose a writable --lammps-deck directory",
+        )
+    })?;
+    // Batch files of an earlier, longer deck would sit there unused and mislead.
+    if let Ok(entries) = std::fs::read_dir(&batches_dir) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with("batch_") && name.ends_with(".data") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    let mut out = Vec::new();
+    let plan = &deck.plan;
+    let b0 = plan.batches[0];
+    let p = dir.join(DATA_FILE);
+    let text = data_file(
+        deck,
+        b0.first,
+        b0.count,
+        &format!("{} bodies at t = 0", b0.count),
+    );
+    crate::output::write_bytes_atomic(&p, inputs, text.as_bytes())?;
+    out.push(p);
+    for (bi, b) in plan.batches.iter().enumerate().skip(1) {
+        let p = dir.join(batch_file(bi));
+        let text = data_file(
+            deck,
+            b.first,
+            b.count,
+            &format!("batch {} ({} bodies) at t = {:.6} s", bi + 1, b.count, b.time_s),
+        );
+        crate::output::write_bytes_atomic(&p, inputs, text.as_bytes())?;
+        out.push(p);
+    }
+    let p = dir.join(INPUT_FILE);
+    crate::output::write_bytes_atomic(&p, inputs, input_script(deck).as_bytes())?;
+    out.push(p);
+    let p = dir.join(MANIFEST_FILE);
+    let json = serde_json::to_vec_pretty(deck)
+        .map_err(|e| Error::Internal(format!("encoding the deck manifest: {e}")))?;
+    crate::output::write_bytes_atomic(&p, inputs, &json)?;
+    out.push(p);
+    // Results of an earlier run of another deck would be read back as this one's.
+    for stale in [ATOMS_DUMP, PAIRS_DUMP, SCENE_FILE] {
+        let p = dir.join(stale);
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(|e| Error::io(&p, "remove the stale result", e))?;
+        }
+    }
+    Ok(out)
+}

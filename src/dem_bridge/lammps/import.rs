@@ -1,0 +1,739 @@
+//! Reads a LAMMPS run of an aggfab deck back into a [`Packing`], so that the bridge's analysis
+//! and verdict run on it unchanged.
+//!
+//! - **Bodies**: each molecule's sphere centres are fitted (Kabsch, least squares) with the
+//!   body-frame layout of its template at its scale; the fit gives the body's centre of mass
+//!   and orientation, and the body is rebuilt as the template's *capsules* in that pose, so that
+//!   porosity and stresses use the true capsule volume. The largest fit residual is reported
+//!   (LAMMPS keeps bodies rigid to round-off; a large residual means atoms and manifest
+//!   disagree, which is an error). Velocity from the atoms, spin from their `omega`.
+//! - **Contacts between bodies**: each touching sphere pair of `final_pairs.dump` (forces of
+//!   `compute pair/local` at the final state; duplicates that `newton off` gives across ranks
+//!   dropped) is assigned to its two bodies and to the capsules its spheres belong to. The
+//!   sphere contacts of one capsule pair are merged into one contact, as aggfab's DEM has one
+//!   contact per capsule pair: forces summed, the point at their force-weighted mean, the largest
+//!   overlap. The raw sphere-pair count is reported.
+//! - **Wall contacts**: from the per-atom contact arrays of the wall fixes (`contacts` keyword),
+//!   one per sphere.
+
+use super::deck::{
+    ATOMS_DUMP, Deck, LOG_FILE, MANIFEST_FILE, MANIFEST_VERSION, PAIRS_DUMP, SCENE_FILE,
+};
+use crate::dem::packing::{self, BodyRecord, Container, ContactRecord, RunStats, WorldCapsule};
+use crate::dem::{Packing, Quat, SceneKind, Vec3};
+use crate::error::{Error, Result};
+use nalgebra::Matrix3;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Figures of the import itself.
+#[derive(Clone, Debug, Serialize)]
+pub struct ImportReport {
+    pub atoms: usize,
+    pub bodies: usize,
+    /// Touching sphere pairs between different bodies.
+    pub sphere_contacts: usize,
+    /// The same merged per capsule pair (what the analysis sees).
+    pub capsule_contacts: usize,
+    pub wall_contacts: usize,
+    /// Rows of the pair dump listed twice (pairs across MPI ranks with `newton off`).
+    pub duplicate_pair_rows: usize,
+    /// Largest distance between a sphere and where the fitted rigid body puts it, m.
+    pub max_fit_residual_m: f64,
+    pub ranks: usize,
+    pub steps: u64,
+    pub simulated_s: f64,
+    /// Sum of the LAMMPS loop times in `log.lammps` (0 when there is no log), s.
+    pub lammps_loop_s: f64,
+    pub settled: bool,
+}
+
+/// A LAMMPS run, read back.
+#[derive(Clone, Debug)]
+pub struct Imported {
+    pub deck: Deck,
+    pub packing: Packing,
+    pub report: ImportReport,
+}
+
+fn bad(path: &Path, problem: impl Into<String>) -> Error {
+    Error::input(
+        path.display().to_string(),
+        problem,
+        "run the deck to its end in this directory (mpirun --allow-run-as-root -np 2 lmp -in in.aggfab -log log.lammps), then read it back",
+    )
+}
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            bad(path, "missing")
+        } else {
+            Error::unreadable(path, &e)
+        }
+    })
+}
+
+/// A LAMMPS text dump: the column names and the rows of one snapshot.
+struct Dump {
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Dump {
+    fn col(&self, path: &Path, name: &str) -> Result<usize> {
+        self.columns
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| bad(path, format!("has no column {name}")))
+    }
+}
+
+/// Parses a `dump custom` (count item `NUMBER OF ATOMS`, rows `ATOMS`) or a `dump local`
+/// (`NUMBER OF ENTRIES`, `ENTRIES`) snapshot. The last snapshot in the file is used.
+fn parse_dump(path: &Path, text: &str, count_item: &str, rows_item: &str) -> Result<Dump> {
+    let lines: Vec<&str> = text.lines().collect();
+    let start = lines
+        .iter()
+        .rposition(|l| l.trim() == "ITEM: TIMESTEP")
+        .ok_or_else(|| bad(path, "is not a LAMMPS dump (no ITEM: TIMESTEP)"))?;
+    let mut i = start;
+    let mut count: Option<usize> = None;
+    while i < lines.len() {
+        let l = lines[i].trim();
+        if l == format!("ITEM: {count_item}") {
+            let v = lines.get(i + 1).map(|s| s.trim()).unwrap_or("");
+            count = Some(
+                v.parse()
+                    .map_err(|_| bad(path, format!("bad {count_item} line '{v}'")))?,
+            );
+        }
+        if let Some(rest) = l.strip_prefix(&format!("ITEM: {rows_item}")) {
+            let n = count.ok_or_else(|| bad(path, format!("no {count_item} before the rows")))?;
+            let columns: Vec<String> = rest.split_whitespace().map(String::from).collect();
+            let mut rows = Vec::with_capacity(n);
+            for (k, line) in lines[i + 1..].iter().enumerate() {
+                if rows.len() == n {
+                    break;
+                }
+                let vals: Vec<f64> = line
+                    .split_whitespace()
+                    .map(|t| t.parse::<f64>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|_| bad(path, format!("line {}: not numbers", i + 2 + k)))?;
+                if vals.len() != columns.len() || vals.iter().any(|v| !v.is_finite()) {
+                    return Err(bad(
+                        path,
+                        format!(
+                            "line {}: expected {} finite numbers, found '{}'",
+                            i + 2 + k,
+                            columns.len(),
+                            line.trim()
+                        ),
+                    ));
+                }
+                rows.push(vals);
+            }
+            if rows.len() != n {
+                return Err(bad(
+                    path,
+                    format!("truncated: {} of {n} rows", rows.len()),
+                ));
+            }
+            return Ok(Dump { columns, rows });
+        }
+        i += 1;
+    }
+    Err(bad(path, format!("no ITEM: {rows_item} section")))
+}
+
+/// `key value` lines of `final_scene.txt`.
+fn parse_scene(path: &Path, text: &str) -> Result<HashMap<String, String>> {
+    let mut lines = text.lines();
+    let head = lines.next().unwrap_or("");
+    if head.trim() != format!("aggfab-lammps-final {MANIFEST_VERSION}") {
+        return Err(bad(path, format!("unexpected first line '{head}'")));
+    }
+    let mut m = HashMap::new();
+    for l in lines {
+        if let Some((k, v)) = l.trim().split_once(' ') {
+            m.insert(k.to_string(), v.trim().to_string());
+        }
+    }
+    for k in [
+        "step",
+        "time_s",
+        "atoms",
+        "floor_force_n",
+        "piston_z_m",
+        "piston_force_n",
+        "settled",
+        "ranks",
+    ] {
+        if !m.contains_key(k) {
+            return Err(bad(path, format!("no '{k}' line")));
+        }
+    }
+    Ok(m)
+}
+
+fn num(path: &Path, m: &HashMap<String, String>, k: &str) -> Result<f64> {
+    let v = &m[k];
+    v.parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite())
+        .ok_or_else(|| bad(path, format!("'{k}' is '{v}', not a finite number")))
+}
+
+/// Sum of "Loop time of T on P procs" in a LAMMPS log.
+fn loop_time_s(text: &str) -> f64 {
+    text.lines()
+        .filter_map(|l| l.strip_prefix("Loop time of "))
+        .filter_map(|r| r.split_whitespace().next()?.parse::<f64>().ok())
+        .sum()
+}
+
+/// Rotation taking body-frame points `p` to world points `q` (least squares), and the
+/// translation: `q ≈ R p + t`.
+pub fn fit_rigid(p: &[Vec3], q: &[Vec3]) -> (Matrix3<f64>, Vec3) {
+    let n = p.len().max(1) as f64;
+    let pc = p.iter().sum::<Vec3>() / n;
+    let qc = q.iter().sum::<Vec3>() / n;
+    if p.len() < 2 {
+        return (Matrix3::identity(), qc - pc);
+    }
+    let mut h = Matrix3::zeros();
+    for (a, b) in p.iter().zip(q) {
+        h += (a - pc) * (b - qc).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u.expect("u"), svd.v_t.expect("v"));
+    let v = vt.transpose();
+    let d = (v * u.transpose()).determinant().signum();
+    let r = v * Matrix3::from_diagonal(&Vec3::new(1.0, 1.0, d)) * u.transpose();
+    (r, qc - r * pc)
+}
+
+/// The unit quaternion of a rotation matrix (Shepperd's method).
+pub fn quat_from_matrix(m: &Matrix3<f64>) -> Quat {
+    let tr = m.trace();
+    let q = if tr > 0.0 {
+        let s = (tr + 1.0).sqrt() * 2.0;
+        Quat {
+            w: 0.25 * s,
+            x: (m[(2, 1)] - m[(1, 2)]) / s,
+            y: (m[(0, 2)] - m[(2, 0)]) / s,
+            z: (m[(1, 0)] - m[(0, 1)]) / s,
+        }
+    } else if m[(0, 0)] > m[(1, 1)] && m[(0, 0)] > m[(2, 2)] {
+        let s = (1.0 + m[(0, 0)] - m[(1, 1)] - m[(2, 2)]).sqrt() * 2.0;
+        Quat {
+            w: (m[(2, 1)] - m[(1, 2)]) / s,
+            x: 0.25 * s,
+            y: (m[(0, 1)] + m[(1, 0)]) / s,
+            z: (m[(0, 2)] + m[(2, 0)]) / s,
+        }
+    } else if m[(1, 1)] > m[(2, 2)] {
+        let s = (1.0 + m[(1, 1)] - m[(0, 0)] - m[(2, 2)]).sqrt() * 2.0;
+        Quat {
+            w: (m[(0, 2)] - m[(2, 0)]) / s,
+            x: (m[(0, 1)] + m[(1, 0)]) / s,
+            y: 0.25 * s,
+            z: (m[(1, 2)] + m[(2, 1)]) / s,
+        }
+    } else {
+        let s = (1.0 + m[(2, 2)] - m[(0, 0)] - m[(1, 1)]).sqrt() * 2.0;
+        Quat {
+            w: (m[(1, 0)] - m[(0, 1)]) / s,
+            x: (m[(0, 2)] + m[(2, 0)]) / s,
+            y: (m[(1, 2)] + m[(2, 1)]) / s,
+            z: 0.25 * s,
+        }
+    };
+    q.normalized()
+}
+
+/// Per atom: body index, capsule index in its template, radius, position.
+#[derive(Clone, Copy)]
+struct AtomRef {
+    body: usize,
+    capsule: u32,
+    radius: f64,
+    x: Vec3,
+}
+
+/// For each sphere of a glued template, the first capsule whose axis it lies on.
+fn sphere_capsules(deck: &Deck, template: usize) -> Vec<u32> {
+    let t = &deck.templates[template];
+    deck.glued[template]
+        .spheres
+        .iter()
+        .map(|s| {
+            t.capsules
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    let d = crate::geometry::capsule::point_segment_distance(
+                        &s.centre_m,
+                        &c.a_m,
+                        &c.b_m,
+                    );
+                    (i, d)
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or(0, |(i, _)| i as u32)
+        })
+        .collect()
+}
+
+/// Reads the deck manifest of `dir`.
+pub fn read_deck(dir: &Path) -> Result<Deck> {
+    let p = dir.join(MANIFEST_FILE);
+    let text = read(&p).map_err(|_| {
+        Error::input(
+            p.display().to_string(),
+            "missing or unreadable",
+            "give the directory that `aggfab validate --lammps-deck DIR` wrote",
+        )
+    })?;
+    let deck: Deck = serde_json::from_str(&text).map_err(|e| {
+        Error::input(
+            p.display().to_string(),
+            format!("not an aggfab deck manifest ({e})"),
+            "write the deck again with `aggfab validate --lammps-deck DIR`",
+        )
+    })?;
+    if deck.version != MANIFEST_VERSION {
+        return Err(Error::input(
+            p.display().to_string(),
+            format!(
+                "manifest version {} (this aggfab reads {MANIFEST_VERSION})",
+                deck.version
+            ),
+            "write the deck again with this aggfab",
+        ));
+    }
+    if deck.bodies.len() != deck.plan.bodies.len()
+        || deck.glued.len() != deck.templates.len()
+        || deck
+            .bodies
+            .iter()
+            .any(|b| b.template as usize >= deck.templates.len())
+    {
+        return Err(Error::input(
+            p.display().to_string(),
+            "bodies, templates and the schedule disagree",
+            "write the deck again with `aggfab validate --lammps-deck DIR`",
+        ));
+    }
+    Ok(deck)
+}
+
+/// Reads the LAMMPS result in `dir` (the deck directory after the run).
+pub fn import(dir: &Path) -> Result<Imported> {
+    let deck = read_deck(dir)?;
+    let scene_path = dir.join(SCENE_FILE);
+    let scene = parse_scene(&scene_path, &read(&scene_path)?)?;
+    let atoms_path = dir.join(ATOMS_DUMP);
+    let atoms = parse_dump(&atoms_path, &read(&atoms_path)?, "NUMBER OF ATOMS", "ATOMS")?;
+    let pairs_path = dir.join(PAIRS_DUMP);
+    let pairs = parse_dump(
+        &pairs_path,
+        &read(&pairs_path)?,
+        "NUMBER OF ENTRIES",
+        "ENTRIES",
+    )?;
+    let loop_s = std::fs::read_to_string(dir.join(LOG_FILE))
+        .map(|t| loop_time_s(&t))
+        .unwrap_or(0.0);
+    build_packing(deck, &scene_path, &scene, &atoms_path, &atoms, &pairs_path, &pairs, loop_s)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_packing(
+    deck: Deck,
+    scene_path: &Path,
+    scene: &HashMap<String, String>,
+    atoms_path: &Path,
+    atoms: &Dump,
+    pairs_path: &Path,
+    pairs: &Dump,
+    loop_s: f64,
+) -> Result<Imported> {
+    let n_atoms = deck.atoms as usize;
+    if atoms.rows.len() != n_atoms {
+        return Err(bad(
+            atoms_path,
+            format!(
+                "{} atoms where the deck has {n_atoms} (atoms were lost, or this is another deck's dump)",
+                atoms.rows.len()
+            ),
+        ));
+    }
+    let c = |name: &str| atoms.col(atoms_path, name);
+    let (cid, cmol, crad) = (c("id")?, c("mol")?, c("radius")?);
+    let (cx, cy, cz) = (c("x")?, c("y")?, c("z")?);
+    let (cvx, cvy, cvz) = (c("vx")?, c("vy")?, c("vz")?);
+    let (cwx, cwy, cwz) = (c("omegax")?, c("omegay")?, c("omegaz")?);
+    let kind = deck.scene.kind();
+    let mut wall_cols = vec![(0u32, c("f_floor[1]")?), (1u32, c("f_cyl[1]")?)];
+    if kind == SceneKind::Compress {
+        wall_cols.push((2u32, c("f_pist[1]")?));
+    }
+    // Rows by atom id.
+    let mut by_id: Vec<Option<usize>> = vec![None; n_atoms + 1];
+    for (r, row) in atoms.rows.iter().enumerate() {
+        let id = row[cid];
+        if id < 1.0 || id > n_atoms as f64 || id.fract() != 0.0 || by_id[id as usize].is_some() {
+            return Err(bad(
+                atoms_path,
+                format!("atom id {id} is outside 1..={n_atoms} or repeated"),
+            ));
+        }
+        by_id[id as usize] = Some(r);
+    }
+    let caps_of: Vec<Vec<u32>> = (0..deck.templates.len())
+        .map(|t| sphere_capsules(&deck, t))
+        .collect();
+    let mut refs: Vec<Option<AtomRef>> = vec![None; n_atoms + 1];
+    let mut bodies = Vec::with_capacity(deck.bodies.len());
+    let mut max_resid: f64 = 0.0;
+    for (bi, b) in deck.bodies.iter().enumerate() {
+        let t = &deck.templates[b.template as usize];
+        let g = &deck.glued[b.template as usize];
+        let s = b.scale;
+        let mut p = Vec::with_capacity(b.atoms as usize);
+        let mut q = Vec::with_capacity(b.atoms as usize);
+        let mut v_sum = Vec3::zeros();
+        let mut w_sum = Vec3::zeros();
+        let mut m_sum = 0.0;
+        let mut rows = Vec::with_capacity(b.atoms as usize);
+        for (k, sp) in g.spheres.iter().enumerate() {
+            let id = b.first_atom as usize + k;
+            let row = by_id[id].map(|r| &atoms.rows[r]).ok_or_else(|| {
+                bad(atoms_path, format!("atom {id} of body {} is missing", bi + 1))
+            })?;
+            if row[cmol] != b.mol as f64 {
+                return Err(bad(
+                    atoms_path,
+                    format!(
+                        "atom {id} is in molecule {} where the deck has body {}: the dump is not of this deck",
+                        row[cmol], b.mol
+                    ),
+                ));
+            }
+            p.push(sp.centre_m * s);
+            let x = Vec3::new(row[cx], row[cy], row[cz]);
+            q.push(x);
+            let m = sp.mass_kg;
+            v_sum += Vec3::new(row[cvx], row[cvy], row[cvz]) * m;
+            w_sum += Vec3::new(row[cwx], row[cwy], row[cwz]);
+            m_sum += m;
+            rows.push((id, row[crad], x));
+        }
+        let (rot, pos) = fit_rigid(&p, &q);
+        for (a, b) in p.iter().zip(&q) {
+            max_resid = max_resid.max((rot * a + pos - b).norm());
+        }
+        for (k, (id, radius, x)) in rows.into_iter().enumerate() {
+            refs[id] = Some(AtomRef {
+                body: bi,
+                capsule: caps_of[b.template as usize][k],
+                radius,
+                x,
+            });
+        }
+        let orientation = if t.sphere {
+            Quat::IDENTITY
+        } else {
+            quat_from_matrix(&rot)
+        };
+        let omega = w_sum / g.spheres.len() as f64;
+        // The mass-weighted mean atom velocity is the velocity of the spheres' centre of mass;
+        // move it to the union's COM (they coincide when the masses carry the COM).
+        let sph_com = q
+            .iter()
+            .zip(&g.spheres)
+            .map(|(x, sp)| x * sp.mass_kg)
+            .sum::<Vec3>()
+            / m_sum;
+        let velocity = v_sum / m_sum + omega.cross(&(pos - sph_com));
+        let capsules = t
+            .capsules
+            .iter()
+            .map(|c| WorldCapsule {
+                a_m: rot * (c.a_m * s) + pos,
+                b_m: rot * (c.b_m * s) + pos,
+                radius_m: c.radius_m * s,
+            })
+            .collect();
+        bodies.push(BodyRecord {
+            template: b.template,
+            scale: s,
+            position_m: pos,
+            orientation,
+            velocity_m_per_s: velocity,
+            angular_velocity_rad_per_s: omega,
+            mass_kg: t.mass_kg * s * s * s,
+            volume_m3: t.volume_m3 * s * s * s,
+            capsules,
+        });
+    }
+    let r_min = deck
+        .glued
+        .iter()
+        .flat_map(|g| g.spheres.iter().map(|s| s.radius_m))
+        .fold(f64::INFINITY, f64::min)
+        * (1.0 - deck.scene.particles.polydispersity);
+    if max_resid > 0.01 * r_min {
+        return Err(bad(
+            atoms_path,
+            format!(
+                "the spheres of a body are {:.3e} m off its rigid layout: the dump does not match the deck",
+                max_resid
+            ),
+        ));
+    }
+
+    // Pair contacts, merged per capsule pair.
+    let pc = |name: &str| pairs.col(pairs_path, name);
+    let (c1, c2) = (pc("c_pid[1]")?, pc("c_pid[2]")?);
+    let (cfx, cfy, cfz) = (pc("c_pfo[3]")?, pc("c_pfo[4]")?, pc("c_pfo[5]")?);
+    let (cp1, cp2, cp3) = (pc("c_pfo[6]")?, pc("c_pfo[7]")?, pc("c_pfo[8]")?);
+    #[derive(Default)]
+    struct Acc {
+        f_on_j_normal: Vec3,
+        f_on_j_tangential: Vec3,
+        point_weighted: Vec3,
+        weight: f64,
+        overlap: f64,
+        normal_sum: Vec3,
+    }
+    let mut merged: HashMap<(usize, u32, usize, u32), Acc> = HashMap::new();
+    let mut order: Vec<(usize, u32, usize, u32)> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    let (mut duplicates, mut sphere_contacts) = (0usize, 0usize);
+    for row in &pairs.rows {
+        let (i1, i2) = (row[c1], row[c2]);
+        let ok = |v: f64| v >= 1.0 && v <= n_atoms as f64 && v.fract() == 0.0;
+        if !ok(i1) || !ok(i2) {
+            return Err(bad(
+                pairs_path,
+                format!("atom ids {i1} {i2} are not atoms of this deck"),
+            ));
+        }
+        let (a, b) = (i1 as usize, i2 as usize);
+        let key = (a.min(b), a.max(b));
+        if !seen.insert(key) {
+            duplicates += 1;
+            continue;
+        }
+        let (ra, rb) = (refs[a].expect("every atom mapped"), refs[b].expect("mapped"));
+        if ra.body == rb.body {
+            continue;
+        }
+        let d = rb.x - ra.x;
+        let dist = d.norm();
+        let overlap = ra.radius + rb.radius - dist;
+        if overlap <= 0.0 || dist <= 0.0 {
+            continue;
+        }
+        sphere_contacts += 1;
+        let n = d / dist;
+        // pair/local: fx..fz is the normal force on atom 1, p1..p3 the tangential force on it.
+        let f1_n = Vec3::new(row[cfx], row[cfy], row[cfz]);
+        let f1_t = Vec3::new(row[cp1], row[cp2], row[cp3]);
+        let point = ra.x + n * (ra.radius - 0.5 * overlap);
+        // Orient every merged contact from the lower body index to the higher.
+        let (lo, hi, sign) = if ra.body < rb.body {
+            ((ra.body, ra.capsule), (rb.body, rb.capsule), 1.0)
+        } else {
+            ((rb.body, rb.capsule), (ra.body, ra.capsule), -1.0)
+        };
+        let k = (lo.0, lo.1, hi.0, hi.1);
+        let e = merged.entry(k).or_insert_with(|| {
+            order.push(k);
+            Acc::default()
+        });
+        // Force on the higher body ("j") is −(force on atom 1) when atom 1 is the lower one.
+        e.f_on_j_normal += -f1_n * sign;
+        e.f_on_j_tangential += -f1_t * sign;
+        let w = f1_n.norm().max(1e-300);
+        e.point_weighted += point * w;
+        e.weight += w;
+        e.overlap = e.overlap.max(overlap);
+        e.normal_sum += n * sign;
+    }
+    let mut contacts = Vec::with_capacity(order.len());
+    for k in &order {
+        let e = &merged[k];
+        let fnv = e.f_on_j_normal;
+        let fn_mag = fnv.norm();
+        let normal = if fn_mag > 0.0 {
+            fnv / fn_mag
+        } else {
+            e.normal_sum.normalize()
+        };
+        contacts.push(ContactRecord {
+            body_i: k.0 as u32,
+            body_j: Some(k.2 as u32),
+            wall: None,
+            point_m: e.point_weighted / e.weight,
+            normal,
+            fn_n: fn_mag,
+            ft_n: e.f_on_j_tangential,
+            overlap_m: e.overlap,
+        });
+    }
+    let capsule_contacts = contacts.len();
+
+    // Wall contacts, one per sphere.
+    let rc = deck.plan.container_radius_m;
+    let piston_z = num(scene_path, scene, "piston_z_m")?;
+    let mut wall_contacts = 0;
+    for row in &atoms.rows {
+        let id = row[cid] as usize;
+        let a = refs[id].expect("mapped");
+        for &(wall, col) in &wall_cols {
+            if row[col] < 0.5 {
+                continue;
+            }
+            let f = Vec3::new(row[col + 1], row[col + 2], row[col + 3]);
+            let (n_into, overlap) = match wall {
+                0 => (Vec3::z(), a.radius - a.x.z),
+                1 => {
+                    let rho = (a.x.x * a.x.x + a.x.y * a.x.y).sqrt().max(1e-300);
+                    (
+                        Vec3::new(-a.x.x / rho, -a.x.y / rho, 0.0),
+                        a.radius + rho - rc,
+                    )
+                }
+                _ => (-Vec3::z(), a.radius - (piston_z - a.x.z)),
+            };
+            let fnorm = f.dot(&n_into);
+            contacts.push(ContactRecord {
+                body_i: a.body as u32,
+                body_j: None,
+                wall: Some(wall),
+                point_m: a.x - n_into * (a.radius - 0.5 * overlap.max(0.0)),
+                normal: n_into,
+                fn_n: fnorm,
+                ft_n: f - n_into * fnorm,
+                overlap_m: overlap,
+            });
+            wall_contacts += 1;
+        }
+    }
+
+    // Container, porosity and run figures, as the DEM's own packing reports them.
+    let floor_force = num(scene_path, scene, "floor_force_n")?;
+    let piston_force = num(scene_path, scene, "piston_force_n")?;
+    let steps = num(scene_path, scene, "step")? as u64;
+    let time_s = num(scene_path, scene, "time_s")?;
+    let ranks = num(scene_path, scene, "ranks")? as usize;
+    let settled = num(scene_path, scene, "settled")? > 0.5;
+    let ke_body = scene
+        .get("kinetic_energy_per_body_j")
+        .and_then(|v| v.parse::<f64>().ok())
+        .unwrap_or(f64::NAN);
+    let cfg = &deck.scene;
+    let top = match kind {
+        SceneKind::Compress => piston_z,
+        SceneKind::Pour => packing::bed_top_m(&bodies),
+    };
+    let trim = cfg.output.core_trim_mm * 1e-3;
+    let porosity = packing::porosity_between(&deck.templates, &bodies, rc, 0.0, top);
+    let porosity_core =
+        packing::porosity_between(&deck.templates, &bodies, rc, trim, top - trim);
+    let n = bodies.len();
+    let mut max_overlap: f64 = 0.0;
+    for c in contacts.iter() {
+        let dp = |b: usize| 2.0 * bodies[b].capsules.iter().map(|k| k.radius_m).fold(f64::INFINITY, f64::min);
+        let d = dp(c.body_i as usize).min(c.body_j.map_or(f64::INFINITY, |j| dp(j as usize)));
+        max_overlap = max_overlap.max(c.overlap_m / d);
+    }
+    let mut warnings = deck.warnings.clone();
+    if kind == SceneKind::Compress && !settled {
+        warnings.push("the LAMMPS piston did not reach the target force".to_string());
+    }
+    let law = cfg.law();
+    let stats = RunStats {
+        bodies: n,
+        capsules: bodies.iter().map(|b| b.capsules.len()).sum(),
+        steps,
+        simulated_s: time_s,
+        wall_s: loop_s,
+        body_steps_per_s: if loop_s > 0.0 {
+            n as f64 * steps as f64 / loop_s
+        } else {
+            0.0
+        },
+        capsule_steps_per_s: 0.0,
+        threads: ranks,
+        seed: deck.plan.seed,
+        dt_s: deck.plan.dt_s,
+        tcol_s: 0.0,
+        dt_stable_max_s: 0.0,
+        integrator: "lammps rigid/small".to_string(),
+        fidelity: deck.fidelity.name().to_string(),
+        restitution_spec: law.restitution_spec(),
+        restitution_effective: law.restitution_effective(),
+        porosity,
+        porosity_core: if porosity_core.is_finite() {
+            porosity_core
+        } else {
+            0.0
+        },
+        bed_height_m: top,
+        max_overlap_dp: max_overlap,
+        max_overlap_dp_run: max_overlap,
+        kinetic_energy_j: ke_body * n as f64,
+        kinetic_energy_per_body_j: ke_body,
+        contacts: capsule_contacts,
+        wall_contacts,
+        coordination: 2.0 * capsule_contacts as f64 / n.max(1) as f64,
+        neighbor_builds: 0,
+        settled,
+        stop_reason: format!("LAMMPS run of {} steps ({} ranks)", steps, ranks),
+        features: None,
+        memory_bytes: 0,
+        memory_bytes_per_body: 0.0,
+        warnings,
+    };
+    let container = Container {
+        radius_m: rc,
+        floor_z_m: 0.0,
+        height_m: cfg.container.height_mm.map_or(top, |h| h * 1e-3),
+        piston_z_m: (kind == SceneKind::Compress).then_some(piston_z),
+        piston_force_n: (kind == SceneKind::Compress).then_some(piston_force),
+        floor_force_n: floor_force,
+    };
+    let report = ImportReport {
+        atoms: n_atoms,
+        bodies: n,
+        sphere_contacts,
+        capsule_contacts,
+        wall_contacts,
+        duplicate_pair_rows: duplicates,
+        max_fit_residual_m: max_resid,
+        ranks,
+        steps,
+        simulated_s: time_s,
+        lammps_loop_s: loop_s,
+        settled,
+    };
+    let packing = Packing {
+        templates: deck.templates.clone(),
+        bodies,
+        container,
+        contacts,
+        stats,
+        scene: deck.scene.clone(),
+    };
+    Ok(Imported {
+        deck,
+        packing,
+        report,
+    })
+}

@@ -1,0 +1,344 @@
+//! The scene's schedule without running it: which body enters when, where, how oriented and how
+//! fast, and the phases that follow (SPEC §4 pour and compression), so that an input deck for
+//! another engine replays the same scene.
+//!
+//! This mirrors the rules of [`crate::dem::scene`] draw for draw (same seed streams, same order
+//! of random numbers), verified against a real [`SceneRun`] by the tests:
+//! - **compression**: the lattice fill is a function of the seed alone, so the plan is exactly
+//!   aggfab's initial state;
+//! - **pour**: each batch's sites, orientations and velocities follow aggfab's rules with the
+//!   batch's own random stream. aggfab rejects a site that comes within `2 r_b + gap` of a body
+//!   still near the insertion height; the plan sees those bodies where free fall puts them (their
+//!   real position unless they collided in the first batch interval), so a batch can differ
+//!   from aggfab's only when such a collision moved a body across a rejection boundary. The
+//!   batch times are aggfab's to the step.
+
+use crate::dem::scene::{BodySpec, SceneRun, time_step};
+use crate::dem::{Fidelity, Quat, SceneConfig, SceneKind, Vec3};
+use crate::error::{Error, Result};
+use rand_core::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// One body as it enters the scene.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Insertion {
+    /// The step before which it is added (its state is at `time_s`).
+    pub step: u64,
+    pub time_s: f64,
+    pub template: u32,
+    pub scale: f64,
+    /// Centre of mass, m.
+    pub position_m: Vec3,
+    /// Body frame → world.
+    pub orientation: Quat,
+    pub velocity_m_per_s: Vec3,
+}
+
+/// Bodies that enter together.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Batch {
+    pub step: u64,
+    pub time_s: f64,
+    /// First body (index into [`ScenePlan::bodies`]) and how many.
+    pub first: usize,
+    pub count: usize,
+}
+
+/// What happens after the insertions.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Protocol {
+    /// Settle for at least `settle_min_steps` after the last batch, then until the kinetic
+    /// energy per body falls below `settle_ke_per_body_j`, at most `settle_max_steps`.
+    Pour {
+        settle_min_steps: u64,
+        settle_max_steps: u64,
+        settle_ke_per_body_j: f64,
+    },
+    /// Settle `settle_steps` from the start; put the piston `piston_gap_m` above the top of the
+    /// bed and move it down at `piston_speed_m_per_s` until the packing pushes on it with
+    /// `target_force_n` (at most `approach_max_steps`); hold it `hold_steps`.
+    Compress {
+        settle_steps: u64,
+        piston_gap_m: f64,
+        piston_speed_m_per_s: f64,
+        target_force_n: f64,
+        approach_max_steps: u64,
+        hold_steps: u64,
+    },
+}
+
+/// A scene's schedule.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ScenePlan {
+    pub kind: SceneKind,
+    pub seed: u64,
+    pub dt_s: f64,
+    pub container_radius_m: f64,
+    pub bodies: Vec<Insertion>,
+    pub batches: Vec<Batch>,
+    pub protocol: Protocol,
+}
+
+fn rng_for(seed: u64, stream: u64) -> rand_pcg::Pcg64Mcg {
+    // The stream derivation of dem::scene (SplitMix64 of seed and stream).
+    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    rand_pcg::Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
+}
+
+fn uniform(rng: &mut rand_pcg::Pcg64Mcg) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+fn pick_template(spec: &BodySpec, u: f64) -> usize {
+    let total: f64 = spec.weights.iter().sum();
+    let mut acc = 0.0;
+    for (i, w) in spec.weights.iter().enumerate() {
+        acc += w / total;
+        if u < acc {
+            return i;
+        }
+    }
+    spec.weights.len() - 1
+}
+
+/// The first step (counted as the DEM counts time, accumulating `dt`) from step `from` at
+/// time `t_from` whose time satisfies `reached`, and that time.
+fn step_when(from: u64, t_from: f64, dt: f64, reached: impl Fn(f64) -> bool) -> (u64, f64) {
+    let (mut s, mut t) = (from, t_from);
+    while !reached(t) {
+        t += dt;
+        s += 1;
+    }
+    (s, t)
+}
+
+/// The schedule of `cfg` with the bodies of `spec` and `seed`, as aggfab's DEM would run it.
+pub fn plan_scene(cfg: &SceneConfig, spec: &BodySpec, seed: u64) -> Result<ScenePlan> {
+    // The DEM's own checks (profile, templates, count, container fits a body) and its radius.
+    let run = SceneRun::new(cfg, spec, seed, Fidelity::Paper)?;
+    let rc = run.state.container_radius_m;
+    let dt = time_step(cfg, spec)?.dt_s;
+    let poly = cfg.particles.polydispersity;
+    let rb = spec
+        .templates
+        .iter()
+        .map(|t| t.bounding_radius_m)
+        .fold(0.0, f64::max)
+        * (1.0 + poly);
+    let g = cfg.time.gravity_m_per_s2;
+    match cfg.kind() {
+        SceneKind::Pour => {
+            let p = cfg.pour.clone().expect("validated pour scene");
+            let grid = p.batch_grid as usize;
+            let z0 = p.insertion_height_mm * 1e-3;
+            let gap = 0.05 * rb;
+            let s = 2.0 * rb + gap;
+            let half = 0.5 * (grid as f64 - 1.0);
+            let fits = half * s * std::f64::consts::SQRT_2 + rb <= rc - gap;
+            let top = cfg.container.height_mm.unwrap_or(f64::INFINITY) * 1e-3;
+            let mut bodies: Vec<Insertion> = Vec::with_capacity(spec.count);
+            let mut batches = Vec::new();
+            let (mut step, mut t) = (0u64, 0.0f64);
+            let mut b = 0u64;
+            while bodies.len() < spec.count {
+                let next = b as f64 * p.batch_interval_s;
+                (step, t) = step_when(step, t, dt, |t| t >= next - 1e-12);
+                let n = (grid * grid).min(spec.count - bodies.len());
+                let mut rng = rng_for(seed, b);
+                // Bodies near the insertion height, where free fall has taken them.
+                let existing: Vec<Vec3> = bodies
+                    .iter()
+                    .map(|e| {
+                        let h = t - e.time_s;
+                        e.position_m + e.velocity_m_per_s * h - Vec3::new(0.0, 0.0, 0.5 * g * h * h)
+                    })
+                    .filter(|x| x.z > z0 - 4.0 * rb)
+                    .collect();
+                let lim = (2.0 * rb + gap) * (2.0 * rb + gap);
+                let free = |c: &Vec3, placed: &[Vec3]| {
+                    placed
+                        .iter()
+                        .chain(existing.iter())
+                        .all(|q| (c - q).norm_squared() >= lim)
+                };
+                let mut placed: Vec<Vec3> = Vec::with_capacity(n);
+                for k in 0..n {
+                    let mut site = None;
+                    if fits {
+                        let (i, j) = (k % grid, k / grid);
+                        let c = Vec3::new((i as f64 - half) * s, (j as f64 - half) * s, z0);
+                        if free(&c, &placed) {
+                            site = Some(c);
+                        }
+                    }
+                    let mut slab = 4.0 * rb;
+                    let mut tries = 0;
+                    while site.is_none() {
+                        let rr = (rc - rb - gap) * uniform(&mut rng).sqrt();
+                        let th = std::f64::consts::TAU * uniform(&mut rng);
+                        let c =
+                            Vec3::new(rr * th.cos(), rr * th.sin(), z0 + slab * uniform(&mut rng));
+                        if free(&c, &placed) {
+                            site = Some(c);
+                        }
+                        tries += 1;
+                        if tries % 500 == 0 {
+                            slab += 2.0 * rb;
+                        }
+                        if z0 + slab > top + 20.0 * rb {
+                            return Err(Error::input(
+                                "[pour]",
+                                format!(
+                                    "no free place for body {} near the insertion height {:.0} mm: the container is full",
+                                    bodies.len() + k,
+                                    z0 * 1e3
+                                ),
+                                "lower --count, widen the container or raise insertion_height_mm",
+                            ));
+                        }
+                    }
+                    placed.push(site.expect("placed"));
+                }
+                let first = bodies.len();
+                let vmax = p.horizontal_speed_max_m_per_s;
+                for x in placed {
+                    let tpl = pick_template(spec, uniform(&mut rng));
+                    let scale = 1.0 + poly * (2.0 * uniform(&mut rng) - 1.0);
+                    let q = Quat::uniform(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
+                    let v = Vec3::new(
+                        vmax * (2.0 * uniform(&mut rng) - 1.0),
+                        vmax * (2.0 * uniform(&mut rng) - 1.0),
+                        0.0,
+                    );
+                    bodies.push(Insertion {
+                        step,
+                        time_s: t,
+                        template: tpl as u32,
+                        scale,
+                        position_m: x,
+                        orientation: orientation_of(spec, tpl, q),
+                        velocity_m_per_s: v,
+                    });
+                }
+                batches.push(Batch {
+                    step,
+                    time_s: t,
+                    first,
+                    count: n,
+                });
+                b += 1;
+            }
+            let t_last = t;
+            let (s_min, _) = step_when(step, t, dt, |t| t - t_last >= p.settle_min_s);
+            let (s_max, _) = step_when(step, t, dt, |t| t - t_last >= p.settle_max_s);
+            Ok(ScenePlan {
+                kind: SceneKind::Pour,
+                seed,
+                dt_s: dt,
+                container_radius_m: rc,
+                bodies,
+                batches,
+                protocol: Protocol::Pour {
+                    settle_min_steps: s_min - step,
+                    settle_max_steps: s_max - step,
+                    settle_ke_per_body_j: p.settle_ke_per_body_j,
+                },
+            })
+        }
+        SceneKind::Compress => {
+            let c = cfg.compress.clone().expect("validated compress scene");
+            let mut rng = rng_for(seed, u64::MAX);
+            let len = spec.templates.iter().map(|t| t.length_m).fold(0.0, f64::max) * (1.0 + poly);
+            let dp = spec
+                .templates
+                .iter()
+                .map(|t| t.dp_min_m)
+                .fold(f64::INFINITY, f64::min);
+            let a = len + c.lattice_gap_dp * dp;
+            let m = (rc / a).ceil() as i64 + 1;
+            let mut layer = Vec::new();
+            for j in -m..=m {
+                for i in -m..=m {
+                    let (x, y) = (i as f64 * a, j as f64 * a);
+                    if (x * x + y * y).sqrt() + 0.5 * len + 0.25 * c.lattice_gap_dp * dp <= rc {
+                        layer.push((x, y));
+                    }
+                }
+            }
+            if layer.is_empty() {
+                return Err(Error::input(
+                    "[container]",
+                    "no lattice site fits in the cylinder",
+                    "make the container wider",
+                ));
+            }
+            let mut bodies = Vec::with_capacity(spec.count);
+            let mut top: f64 = 0.0;
+            for k in 0..spec.count {
+                let (x, y) = layer[k % layer.len()];
+                let z = 0.5 * a + (k / layer.len()) as f64 * a;
+                top = top.max(z + 0.5 * len);
+                let tpl = pick_template(spec, uniform(&mut rng));
+                let scale = 1.0 + poly * (2.0 * uniform(&mut rng) - 1.0);
+                let q = Quat::uniform(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
+                let vm = c.speed_max_m_per_s;
+                let v = Vec3::new(
+                    vm * (2.0 * uniform(&mut rng) - 1.0),
+                    vm * (2.0 * uniform(&mut rng) - 1.0),
+                    vm * (2.0 * uniform(&mut rng) - 1.0),
+                );
+                bodies.push(Insertion {
+                    step: 0,
+                    time_s: 0.0,
+                    template: tpl as u32,
+                    scale,
+                    position_m: Vec3::new(x, y, z),
+                    orientation: orientation_of(spec, tpl, q),
+                    velocity_m_per_s: v,
+                });
+            }
+            let gg = g.max(1e-9);
+            let settle_until = c.settle_time_factor * (2.0 * top / gg).sqrt();
+            let (s_settle, _) = step_when(0, 0.0, dt, |t| t >= settle_until);
+            // The piston starts half a diameter above a bed at most `top` high: it needs at most
+            // that far to reach the floor.
+            let travel = top + 0.5 * dp + len;
+            let approach_max_steps = (travel / c.piston_speed_m_per_s / dt).ceil() as u64;
+            let (s_hold, _) = step_when(0, 0.0, dt, |t| t >= c.hold_s);
+            Ok(ScenePlan {
+                kind: SceneKind::Compress,
+                seed,
+                dt_s: dt,
+                container_radius_m: rc,
+                batches: vec![Batch {
+                    step: 0,
+                    time_s: 0.0,
+                    first: 0,
+                    count: bodies.len(),
+                }],
+                bodies,
+                protocol: Protocol::Compress {
+                    settle_steps: s_settle,
+                    piston_gap_m: 0.5 * dp,
+                    piston_speed_m_per_s: c.piston_speed_m_per_s,
+                    target_force_n: c.target_force_n,
+                    approach_max_steps,
+                    hold_steps: s_hold,
+                },
+            })
+        }
+    }
+}
+
+/// The DEM keeps spheres at the identity orientation (it is irrelevant to them) and normalises
+/// the others.
+fn orientation_of(spec: &BodySpec, template: usize, q: Quat) -> Quat {
+    if spec.templates[template].sphere {
+        Quat::IDENTITY
+    } else {
+        q.normalized()
+    }
+}
