@@ -1,6 +1,7 @@
 //! One module per subcommand: its arguments and how its result is printed.
 
 pub mod compensate;
+pub mod lammps;
 pub mod pack;
 pub mod run;
 pub mod shape;

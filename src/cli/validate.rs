@@ -22,7 +22,11 @@ shrinkage when given (--shrinkage-ld-pct/--shrinkage-pd-pct, or read from a ther
 The strength comes from the material profile's [strength] section (default: the study feedstock).\n\
 Examples:\n  aggfab validate --shape tetrapod --ar 4.5 --volume 733 --scene pour --design-load-kpa 700 --json\n  \
 aggfab validate --shape star --ar 3 --dp 5 --scene compress --fidelity standard --out star-run/\n  \
-aggfab validate --shape tetrahedron --sintered-from compensate.json --design-load-kpa 700"
+aggfab validate --shape tetrahedron --sintered-from compensate.json --design-load-kpa 700\n\
+LAMMPS (packings beyond one machine; docs/lammps.md):\n  \
+aggfab validate --shape tetrapod --ar 4.5 --volume 733 --scene pour --count 40 --fidelity fast --lammps-deck deck/\n  \
+(cd deck && mpirun -np 2 lmp -in in.aggfab -log log.lammps)\n  \
+aggfab validate --from-lammps deck/ --design-load-kpa 700 --json"
 )]
 pub struct ValidateArgs {
     #[arg(long, value_parser = parse_kind)]
@@ -87,6 +91,22 @@ pub struct ValidateArgs {
     pub out: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
+    /// Write the scene as a LAMMPS input deck into DIR (glued-sphere rigid bodies, runnable
+    /// under MPI) instead of running aggfab's DEM; docs/lammps.md
+    #[arg(
+        long = "lammps-deck",
+        value_name = "DIR",
+        conflicts_with = "from_lammps"
+    )]
+    pub lammps_deck: Option<PathBuf>,
+    /// Spheres per capsule of the deck's glued bodies: auto (grooves between spheres at most
+    /// 0.05 dp deep) or a whole number from 2
+    #[arg(long = "lammps-spheres", value_name = "K", default_value = "auto")]
+    pub lammps_spheres: String,
+    /// Analyse and judge a finished LAMMPS run of a deck written with --lammps-deck: DIR is the
+    /// deck directory after `mpirun -np N lmp -in in.aggfab` (the body and scene come from it)
+    #[arg(long = "from-lammps", value_name = "DIR")]
+    pub from_lammps: Option<PathBuf>,
 }
 
 fn parse_kind(s: &str) -> std::result::Result<ShapeKind, String> {
@@ -132,6 +152,10 @@ struct Summary<'a> {
     sintered_surface_rel_error: Option<f64>,
     scene: &'static str,
     fidelity: &'static str,
+    /// Which DEM made the packing: aggfab, or lammps (read back with --from-lammps).
+    engine: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lammps: Option<&'a aggfab::dem_bridge::lammps::ImportReport>,
     outputs: Vec<String>,
 }
 
@@ -226,6 +250,15 @@ pub fn run(args: ValidateArgs) -> Result<()> {
     if let Some(0) = args.count {
         return Err(Error::input("--count", "0 bodies", "give at least 1"));
     }
+    if let Some(dir) = &args.from_lammps {
+        let (v, import) = aggfab::dem_bridge::lammps::validate_from_lammps(
+            dir,
+            args.design_load_kpa,
+            &strength,
+            args.powder_bed,
+        )?;
+        return report(&args, &v, Some(&import));
+    }
     let body = body_source(&args)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).map_err(|e| {
@@ -249,6 +282,9 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         powder_bed: args.powder_bed,
         resolution: Resolution::Standard,
     };
+    if let Some(dir) = &args.lammps_deck {
+        return super::lammps::write(dir, &args, &req);
+    }
     let show = !args.json && std::io::stderr().is_terminal();
     let bar = indicatif::ProgressBar::with_draw_target(
         Some(1000),
@@ -277,6 +313,24 @@ pub fn run(args: ValidateArgs) -> Result<()> {
     };
     let v = validate(&req, if show { Some(&mut progress) } else { None })?;
     bar.finish_and_clear();
+    report(&args, &v, None)
+}
+
+/// Prints (or writes, with --out) a validation, aggfab's own or read back from LAMMPS.
+fn report(
+    args: &ValidateArgs,
+    v: &Validation,
+    lammps: Option<&aggfab::dem_bridge::lammps::ImportReport>,
+) -> Result<()> {
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            Error::input(
+                dir.display().to_string(),
+                format!("cannot create it ({e})"),
+                "choose a writable --out directory",
+            )
+        })?;
+    }
     let outputs = match &args.out {
         Some(dir) => write_outputs(dir, &v)?,
         None => Vec::new(),
@@ -306,7 +360,9 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         sintered_volume_rel_error: v.sintered.as_ref().map(|s| s.volume_rel_error),
         sintered_surface_rel_error: v.sintered.as_ref().map(|s| s.surface_rel_error),
         scene: v.packing.scene.kind().name(),
-        fidelity: args.fidelity.name(),
+        fidelity: v.preset.fidelity.name(),
+        engine: if lammps.is_some() { "lammps" } else { "aggfab" },
+        lammps,
         outputs,
     };
     if args.json {
@@ -322,6 +378,19 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         a.porosity_core,
         a.coordination
     );
+    if let Some(r) = lammps {
+        println!(
+            "  lammps      {} atoms on {} ranks, {} steps ({:.3} s simulated, loop {:.1} s), {} sphere contacts → {} capsule contacts, rigid fit within {:.1e} m",
+            r.atoms,
+            r.ranks,
+            r.steps,
+            r.simulated_s,
+            r.lammps_loop_s,
+            r.sphere_contacts,
+            r.capsule_contacts,
+            r.max_fit_residual_m
+        );
+    }
     if let Some(f) = &a.forces {
         println!(
             "  forces      P(f) type {:?}, tail k = {:.3} [{:.3}, {:.3}] over {} contacts",

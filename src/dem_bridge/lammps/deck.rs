@@ -357,7 +357,10 @@ pub fn data_file(deck: &Deck, first: usize, count: usize, title: &str) -> String
         .map(|b| b.atoms as u64)
         .sum();
     let mut s = String::new();
-    let _ = writeln!(s, "LAMMPS data file written by aggfab: {title}\n");
+    let _ = writeln!(
+        s,
+        "LAMMPS data file written by aggfab: {title} (atoms: id type x y z diameter density molecule)\n"
+    );
     let _ = writeln!(s, "{atoms} atoms\n2 atom types\n");
     for (k, ax) in ["x", "y", "z"].iter().enumerate() {
         let _ = writeln!(
@@ -368,7 +371,9 @@ pub fn data_file(deck: &Deck, first: usize, count: usize, title: &str) -> String
     }
     let _ = writeln!(
         s,
-        "\nAtoms # hybrid\n\n# atom-id type x y z diameter density molecule-id"
+        // LAMMPS reads exactly `atoms` lines after the blank one: no comment line in between
+        // (the columns are named in the title line).
+        "\nAtoms # hybrid\n"
     );
     let mut id = 0u64;
     let mut vel = String::new();
@@ -518,7 +523,9 @@ variable        px index *\nvariable        py index *\nvariable        pz index
         ke_terms.push("c_kerig+c_errig");
     }
     if has_loners {
-        s.push_str("compute         kelon loners ke\ncompute         erlon loners erotate/sphere\n");
+        s.push_str(
+            "compute         kelon loners ke\ncompute         erlon loners erotate/sphere\n",
+        );
         ke_terms.push("c_kelon+c_erlon");
     }
     let _ = writeln!(
@@ -526,7 +533,8 @@ variable        px index *\nvariable        py index *\nvariable        pz index
         "variable        ke_body equal ({})/{n}",
         ke_terms.join("+")
     );
-    s.push_str("variable        zt atom z+radius\ncompute         ztop all reduce max v_zt\ncompute         floorfz all reduce sum f_floor[4]\n");
+    // Atom-style variables of older LAMMPS (2021) do not know `radius`: take it from a compute.
+    s.push_str("compute         prad all property/atom radius\nvariable        zt atom z+c_prad\ncompute         ztop all reduce max v_zt\ncompute         floorfz all reduce sum f_floor[4]\n");
     let thermo_every = ((0.01 / plan.dt_s).round() as u64).max(1);
     s.push_str("thermo_style    custom step time atoms v_ke_body c_ztop c_floorfz\nthermo_modify   lost error norm no\n");
     let _ = writeln!(s, "thermo          {thermo_every}\n");
@@ -610,7 +618,11 @@ variable        px index *\nvariable        py index *\nvariable        pz index
                 "variable        zp0 equal $(c_ztop+{piston_gap_m:e})\nvariable        pdz equal -{piston_speed_m_per_s:e}*(step-$(step))*dt\nvariable        piston_z equal v_zp0+v_pdz"
             );
             s.push_str("region          pist plane 0 0 ${zp0} 0 0 -1 side in move NULL NULL v_pdz units box\n");
-            let _ = writeln!(s, "fix             pist all {}", wall("region pist", "/region"));
+            let _ = writeln!(
+                s,
+                "fix             pist all {}",
+                wall("region pist", "/region")
+            );
             s.push_str("compute         pistfz all reduce sum f_pist[4]\nvariable        fpist equal -c_pistfz\n");
             s.push_str("thermo_style    custom step time atoms v_ke_body c_ztop c_floorfz v_piston_z v_fpist\n");
             let _ = writeln!(
@@ -626,7 +638,11 @@ variable        px index *\nvariable        py index *\nvariable        pz index
             if hold_steps > 0 {
                 s.push_str("# hold the piston still\nvariable        zhold equal $(v_piston_z)\nunfix           pist\nregion          pist delete\nvariable        piston_z equal v_zhold\n");
                 s.push_str("region          pist plane 0 0 ${zhold} 0 0 -1 side in units box\n");
-                let _ = writeln!(s, "fix             pist all {}", wall("region pist", "/region"));
+                let _ = writeln!(
+                    s,
+                    "fix             pist all {}",
+                    wall("region pist", "/region")
+                );
                 let _ = writeln!(s, "run             {hold_steps}");
             }
         }
@@ -644,16 +660,18 @@ variable        px index *\nvariable        py index *\nvariable        pz index
     s.push_str("compute         pid all property/local patom1 patom2\ncompute         pfo all pair/local dist force fx fy fz p1 p2 p3\n");
     let _ = writeln!(
         s,
-        "dump            pairs all local 1 {PAIRS_DUMP} index c_pid[1] c_pid[2] c_pfo[1] c_pfo[2] c_pfo[3] c_pfo[4] c_pfo[5] c_pfo[6] c_pfo[7]"
+        "dump            pairs all local 1 {PAIRS_DUMP} index c_pid[1] c_pid[2] c_pfo[1] c_pfo[2] c_pfo[3] c_pfo[4] c_pfo[5] c_pfo[6] c_pfo[7] c_pfo[8]"
     );
-    s.push_str("dump_modify     pairs format float %.17g\nrun             0\nundump          pairs\n");
+    s.push_str(
+        "dump_modify     pairs format float %.17g\nrun             0\nundump          pairs\n",
+    );
     let _ = writeln!(
         s,
         "write_dump      all custom {ATOMS_DUMP} id mol type radius x y z vx vy vz omegax omegay omegaz f_floor[1] f_floor[2] f_floor[3] f_floor[4] f_cyl[1] f_cyl[2] f_cyl[3] f_cyl[4]{piston_cols} modify sort id format float %.17g"
     );
     let _ = writeln!(
         s,
-        "print           \"\"\"aggfab-lammps-final {MANIFEST_VERSION}\nstep $(step)\ntime_s $(time:%.17g)\natoms $(atoms)\nkinetic_energy_per_body_j $(v_ke_body:%.17g)\nfloor_force_n $(c_floorfz:%.17g)\npiston_z_m $(v_piston_z:%.17g)\npiston_force_n $(v_fpist:%.17g)\nsettled $(v_settled)\nranks $(nprocs)\"\"\" file {SCENE_FILE}"
+        "print           \"\"\"aggfab-lammps-final {MANIFEST_VERSION}\nstep $(step)\ntime_s $(time:%.17g)\natoms $(atoms)\nkinetic_energy_per_body_j $(v_ke_body:%.17g)\nfloor_force_n $(c_floorfz:%.17g)\npiston_z_m $(v_piston_z:%.17g)\npiston_force_n $(v_fpist:%.17g)\nsettled $(v_settled)\"\"\" file {SCENE_FILE}"
     );
     s
 }
@@ -696,7 +714,12 @@ pub fn write_deck(dir: &Path, deck: &Deck, inputs: &[&Path]) -> Result<Vec<PathB
             deck,
             b.first,
             b.count,
-            &format!("batch {} ({} bodies) at t = {:.6} s", bi + 1, b.count, b.time_s),
+            &format!(
+                "batch {} ({} bodies) at t = {:.6} s",
+                bi + 1,
+                b.count,
+                b.time_s
+            ),
         );
         crate::output::write_bytes_atomic(&p, inputs, text.as_bytes())?;
         out.push(p);

@@ -309,7 +309,10 @@ pub fn departure(capsules_mm: &[Capsule], k: usize, res: Resolution) -> Result<D
         .fold(f64::INFINITY, f64::min);
     let quad = res.quadrature(rmin);
     let union = geometry::metrics::integrate_union(capsules_mm, quad);
-    let spheres: Vec<Capsule> = layout.iter().map(|(c, r)| Capsule::new(*c, *c, *r)).collect();
+    let spheres: Vec<Capsule> = layout
+        .iter()
+        .map(|(c, r)| Capsule::new(*c, *c, *r))
+        .collect();
     let glued = geometry::metrics::integrate_union(&spheres, quad);
     let psi_c = geometry::metrics::sphericity(union.volume_mm3, union.surface_mm2);
     let psi_g = geometry::metrics::sphericity(glued.volume_mm3, glued.surface_mm2);

@@ -19,7 +19,7 @@
 use super::deck::{
     ATOMS_DUMP, Deck, LOG_FILE, MANIFEST_FILE, MANIFEST_VERSION, PAIRS_DUMP, SCENE_FILE,
 };
-use crate::dem::packing::{self, BodyRecord, Container, ContactRecord, RunStats, WorldCapsule};
+use crate::dem::packing::{self, BodyRecord, ContactRecord, Container, RunStats, WorldCapsule};
 use crate::dem::{Packing, Quat, SceneKind, Vec3};
 use crate::error::{Error, Result};
 use nalgebra::Matrix3;
@@ -41,6 +41,7 @@ pub struct ImportReport {
     pub duplicate_pair_rows: usize,
     /// Largest distance between a sphere and where the fitted rigid body puts it, m.
     pub max_fit_residual_m: f64,
+    /// MPI ranks of the run (from `log.lammps`; 0 without a log).
     pub ranks: usize,
     pub steps: u64,
     pub simulated_s: f64,
@@ -136,10 +137,7 @@ fn parse_dump(path: &Path, text: &str, count_item: &str, rows_item: &str) -> Res
                 rows.push(vals);
             }
             if rows.len() != n {
-                return Err(bad(
-                    path,
-                    format!("truncated: {} of {n} rows", rows.len()),
-                ));
+                return Err(bad(path, format!("truncated: {} of {n} rows", rows.len())));
             }
             return Ok(Dump { columns, rows });
         }
@@ -169,7 +167,6 @@ fn parse_scene(path: &Path, text: &str) -> Result<HashMap<String, String>> {
         "piston_z_m",
         "piston_force_n",
         "settled",
-        "ranks",
     ] {
         if !m.contains_key(k) {
             return Err(bad(path, format!("no '{k}' line")));
@@ -186,12 +183,21 @@ fn num(path: &Path, m: &HashMap<String, String>, k: &str) -> Result<f64> {
         .ok_or_else(|| bad(path, format!("'{k}' is '{v}', not a finite number")))
 }
 
-/// Sum of "Loop time of T on P procs" in a LAMMPS log.
-fn loop_time_s(text: &str) -> f64 {
-    text.lines()
-        .filter_map(|l| l.strip_prefix("Loop time of "))
-        .filter_map(|r| r.split_whitespace().next()?.parse::<f64>().ok())
-        .sum()
+/// Sum of T over the "Loop time of T on P procs ..." lines of a LAMMPS log, and the P of the
+/// last (LAMMPS 2021 has no thermo keyword for the rank count, so the log is where it is).
+fn loop_time_s(text: &str) -> (f64, usize) {
+    let mut total = 0.0;
+    let mut ranks = 0;
+    for r in text.lines().filter_map(|l| l.strip_prefix("Loop time of ")) {
+        let w: Vec<&str> = r.split_whitespace().collect();
+        if let Some(t) = w.first().and_then(|t| t.parse::<f64>().ok()) {
+            total += t;
+        }
+        if let (Some(&"on"), Some(p)) = (w.get(1), w.get(2).and_then(|p| p.parse().ok())) {
+            ranks = p;
+        }
+    }
+    (total, ranks)
 }
 
 /// Rotation taking body-frame points `p` to world points `q` (least squares), and the
@@ -344,10 +350,19 @@ pub fn import(dir: &Path) -> Result<Imported> {
         "NUMBER OF ENTRIES",
         "ENTRIES",
     )?;
-    let loop_s = std::fs::read_to_string(dir.join(LOG_FILE))
+    let (loop_s, ranks) = std::fs::read_to_string(dir.join(LOG_FILE))
         .map(|t| loop_time_s(&t))
-        .unwrap_or(0.0);
-    build_packing(deck, &scene_path, &scene, &atoms_path, &atoms, &pairs_path, &pairs, loop_s)
+        .unwrap_or((0.0, 0));
+    build_packing(
+        deck,
+        &scene_path,
+        &scene,
+        &atoms_path,
+        &atoms,
+        &pairs_path,
+        &pairs,
+        (loop_s, ranks),
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -359,7 +374,7 @@ fn build_packing(
     atoms: &Dump,
     pairs_path: &Path,
     pairs: &Dump,
-    loop_s: f64,
+    (loop_s, ranks): (f64, usize),
 ) -> Result<Imported> {
     let n_atoms = deck.atoms as usize;
     if atoms.rows.len() != n_atoms {
@@ -412,7 +427,10 @@ fn build_packing(
         for (k, sp) in g.spheres.iter().enumerate() {
             let id = b.first_atom as usize + k;
             let row = by_id[id].map(|r| &atoms.rows[r]).ok_or_else(|| {
-                bad(atoms_path, format!("atom {id} of body {} is missing", bi + 1))
+                bad(
+                    atoms_path,
+                    format!("atom {id} of body {} is missing", bi + 1),
+                )
             })?;
             if row[cmol] != b.mol as f64 {
                 return Err(bad(
@@ -529,7 +547,10 @@ fn build_packing(
             duplicates += 1;
             continue;
         }
-        let (ra, rb) = (refs[a].expect("every atom mapped"), refs[b].expect("mapped"));
+        let (ra, rb) = (
+            refs[a].expect("every atom mapped"),
+            refs[b].expect("mapped"),
+        );
         if ra.body == rb.body {
             continue;
         }
@@ -631,7 +652,6 @@ fn build_packing(
     let piston_force = num(scene_path, scene, "piston_force_n")?;
     let steps = num(scene_path, scene, "step")? as u64;
     let time_s = num(scene_path, scene, "time_s")?;
-    let ranks = num(scene_path, scene, "ranks")? as usize;
     let settled = num(scene_path, scene, "settled")? > 0.5;
     let ke_body = scene
         .get("kinetic_energy_per_body_j")
@@ -644,12 +664,17 @@ fn build_packing(
     };
     let trim = cfg.output.core_trim_mm * 1e-3;
     let porosity = packing::porosity_between(&deck.templates, &bodies, rc, 0.0, top);
-    let porosity_core =
-        packing::porosity_between(&deck.templates, &bodies, rc, trim, top - trim);
+    let porosity_core = packing::porosity_between(&deck.templates, &bodies, rc, trim, top - trim);
     let n = bodies.len();
     let mut max_overlap: f64 = 0.0;
     for c in contacts.iter() {
-        let dp = |b: usize| 2.0 * bodies[b].capsules.iter().map(|k| k.radius_m).fold(f64::INFINITY, f64::min);
+        let dp = |b: usize| {
+            2.0 * bodies[b]
+                .capsules
+                .iter()
+                .map(|k| k.radius_m)
+                .fold(f64::INFINITY, f64::min)
+        };
         let d = dp(c.body_i as usize).min(c.body_j.map_or(f64::INFINITY, |j| dp(j as usize)));
         max_overlap = max_overlap.max(c.overlap_m / d);
     }

@@ -251,7 +251,12 @@ pub fn plan_scene(cfg: &SceneConfig, spec: &BodySpec, seed: u64) -> Result<Scene
         SceneKind::Compress => {
             let c = cfg.compress.clone().expect("validated compress scene");
             let mut rng = rng_for(seed, u64::MAX);
-            let len = spec.templates.iter().map(|t| t.length_m).fold(0.0, f64::max) * (1.0 + poly);
+            let len = spec
+                .templates
+                .iter()
+                .map(|t| t.length_m)
+                .fold(0.0, f64::max)
+                * (1.0 + poly);
             let dp = spec
                 .templates
                 .iter()

@@ -1,0 +1,385 @@
+//! The LAMMPS route of the bridge (docs/lammps.md): the deck's text and atom counts, the
+//! glued-sphere approximation's shape error, the importer on a committed LAMMPS run, and —
+//! where `lmp` and `mpirun` are installed — the whole round trip under `mpirun -np 2`
+//! against aggfab's own run of the same scene.
+
+use aggfab::dem::{Fidelity, SceneKind};
+use aggfab::dem_bridge::analysis::analyse;
+use aggfab::dem_bridge::lammps::{
+    self, Departure, GluedTemplate, MassFit, SpheresPerCapsule, deck_of, departure, import,
+    write_deck,
+};
+use aggfab::dem_bridge::sintered::AnisotropicScale;
+use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, pack, prepare};
+use aggfab::dem_bridge::verdict::study_strength;
+use aggfab::geometry::{self, Capsule, Resolution, ShapeKind, ShapeRequest};
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/lammps")
+        .join(name)
+}
+
+/// The study tetrapod (AR 4.5, 733 mm³, SPEC §1).
+fn tetrapod() -> geometry::Shape {
+    let req = ShapeRequest {
+        ar: Some(4.5),
+        dp_mm: None,
+        volume_mm3: Some(733.0),
+        sphericity: None,
+        edge_mm: None,
+    };
+    geometry::resolve(ShapeKind::Tetrapod, &req, None, Resolution::Standard).unwrap()
+}
+
+/// The study tetrahedron (3 mm rods on a 20 mm edge, profiles/scenes/study-tetrahedron.toml).
+fn tetrahedron() -> geometry::Shape {
+    let req = ShapeRequest {
+        ar: None,
+        dp_mm: Some(3.0),
+        volume_mm3: None,
+        sphericity: None,
+        edge_mm: Some(20.0),
+    };
+    geometry::resolve(ShapeKind::Tetrahedron, &req, None, Resolution::Standard).unwrap()
+}
+
+fn request(shape: geometry::Shape, count: usize, profile: &str, seed: u64) -> ValidateRequest {
+    ValidateRequest {
+        body: BodySource::Shape {
+            shape,
+            scale: AnisotropicScale::identity(),
+        },
+        scene: SceneKind::Pour,
+        profile: Some(fixture(profile)),
+        count: Some(count),
+        fidelity: Fidelity::Fast,
+        threads: None,
+        seed,
+        design_load_kpa: 700.0,
+        strength: study_strength(),
+        powder_bed: false,
+        resolution: Resolution::Standard,
+    }
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("aggfab-lammps-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn deck_has_rigid_bodies_a_granular_pair_style_and_one_atom_per_sphere() {
+    let req = request(tetrapod(), 30, "pour-small.toml", 3);
+    let p = prepare(&req).unwrap();
+    // k = 4: four arms of four spheres share the centre sphere → 4·4 − 3 = 13 per tetrapod.
+    let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(4), 3).unwrap();
+    assert_eq!(deck.glued[0].spheres.len(), 13);
+    assert_eq!(deck.bodies.len(), 30);
+    assert_eq!(deck.atoms, 30 * 13);
+    let dir = temp_dir("deck");
+    let files = write_deck(&dir, &deck, &[]).unwrap();
+    // 30 bodies in 3 × 3 batches: the data file and 3 later batches, the script, the manifest.
+    assert_eq!(files.len(), 1 + 3 + 2, "{files:?}");
+    let script = std::fs::read_to_string(dir.join("in.aggfab")).unwrap();
+    for needle in [
+        "units           si",
+        "atom_style      hybrid sphere bond",
+        "fix             rig clumps rigid/small molecule",
+        "pair_style      gran/hooke/history ",
+        "neigh_modify    delay 0 every 1 check yes exclude molecule/intra all",
+        "wall/gran granular hooke",
+        "zcylinder 4e-2",
+        "read_data       batches/batch_0001.data add append",
+        "write_dump      all custom final_atoms.dump id mol type radius x y z",
+    ] {
+        assert!(script.contains(needle), "no '{needle}' in\n{script}");
+    }
+    // The SPEC §4 law, mapped: Kn = kn/2 with kn scaled by the material's density ratio.
+    let kn = p.cfg.contact.kn_n_per_m;
+    assert!((deck.contact.kn_n_per_m - 0.5 * kn).abs() < 1e-9 * kn);
+    let data = std::fs::read_to_string(dir.join("data.aggfab")).unwrap();
+    assert!(
+        data.contains(&format!("\n{} atoms\n", 9 * 13)),
+        "{data:.300}"
+    );
+    let rows = data
+        .split("Atoms # hybrid\n\n")
+        .nth(1)
+        .unwrap()
+        .split("\n\nVelocities")
+        .next()
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows, 9 * 13);
+    let batch = std::fs::read_to_string(dir.join("batches/batch_0003.data")).unwrap();
+    assert!(batch.contains(&format!("\n{} atoms\n", 3 * 13)));
+    // Each body's sphere masses add up to the capsule union's mass.
+    let g = &deck.glued[0];
+    let m: f64 = g.spheres.iter().map(|s| s.mass_kg).sum();
+    assert!((m - p.template.mass_kg).abs() < 1e-12 * m);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn spheres_per_capsule_rejects_bad_counts_with_a_fix() {
+    for bad in ["1", "0", "-3", "many", "1001"] {
+        let e = bad.parse::<SpheresPerCapsule>().unwrap_err().to_string();
+        assert!(e.contains("--lammps-spheres") && e.contains("auto"), "{e}");
+    }
+    assert_eq!(
+        "auto".parse::<SpheresPerCapsule>().unwrap(),
+        SpheresPerCapsule::Auto
+    );
+    assert_eq!(
+        "7".parse::<SpheresPerCapsule>().unwrap(),
+        SpheresPerCapsule::Fixed(7)
+    );
+}
+
+/// Volume of `k` spheres of radius `r` at spacing `s < 2r` on a line: k balls less the k − 1
+/// lenses where neighbours overlap (lens of two radius-r balls at distance s:
+/// π (4r + s)(2r − s)² / 12).
+fn sphere_chain_volume(k: usize, r: f64, s: f64) -> f64 {
+    k as f64 * 4.0 / 3.0 * PI * r.powi(3)
+        - (k - 1) as f64 * PI * (4.0 * r + s) * (2.0 * r - s).powi(2) / 12.0
+}
+
+#[test]
+fn departure_of_one_capsule_matches_the_closed_form() {
+    // A 20 mm capsule of radius 2 mm; k ≥ 6 puts the spheres closer than 2r, where the lens
+    // formula holds (no three spheres overlap at k ≤ 11: s ≥ 2 mm = r).
+    let cap = Capsule::new([0.0, 0.0, 0.0].into(), [20.0, 0.0, 0.0].into(), 2.0);
+    let v_cap = PI * 4.0 * 20.0 + 4.0 / 3.0 * PI * 8.0;
+    for k in [6, 8, 11] {
+        let d = departure(&[cap], k, Resolution::Standard).unwrap();
+        let exact = sphere_chain_volume(k, 2.0, 20.0 / (k - 1) as f64);
+        assert!(
+            (d.glued_volume_mm3 - exact).abs() < 5e-3 * exact,
+            "k {k}: quadrature {} vs closed form {exact}",
+            d.glued_volume_mm3
+        );
+        assert!((d.capsule_volume_mm3 - v_cap).abs() < 5e-3 * v_cap);
+    }
+}
+
+fn table(name: &str, shape: &geometry::Shape, ks: &[usize]) -> Vec<Departure> {
+    println!("{name}: k, spheres, volume ratio, Ψ capsule, Ψ glued, ΔΨ, groove/dp");
+    ks.iter()
+        .map(|&k| {
+            let d = departure(&shape.capsules, k, Resolution::Standard).unwrap();
+            println!(
+                "  {:>3} {:>4} {:.4} {:.4} {:.4} {:+.4} {:.4}",
+                k,
+                d.spheres,
+                d.volume_ratio,
+                d.capsule_sphericity,
+                d.glued_sphericity,
+                d.sphericity_change,
+                d.groove_depth_dp
+            );
+            d
+        })
+        .collect()
+}
+
+#[test]
+fn glued_bodies_approach_the_capsule_shape_as_k_grows() {
+    let ks = [2, 3, 4, 6, 8, 10, 12, 16, 24, 32];
+    for (name, shape) in [("tetrapod", tetrapod()), ("tetrahedron", tetrahedron())] {
+        let t = table(name, &shape, &ks);
+        for w in t.windows(2) {
+            assert!(
+                w[1].volume_ratio > w[0].volume_ratio,
+                "{name}: volume ratio must grow with k"
+            );
+            // Grooves: 0.5 dp (the spheres do not touch) until they overlap, then shallower.
+            assert!(
+                w[1].groove_depth_dp < w[0].groove_depth_dp
+                    || (w[0].groove_depth_dp == 0.5 && w[1].groove_depth_dp == 0.5)
+            );
+        }
+        // Spheres lie inside the capsules: never more volume than the body.
+        assert!(t.iter().all(|d| d.volume_ratio <= 1.0 + 1e-3));
+        // The departure tables of docs/lammps.md (measured at k = 32: tetrapod 0.996 and
+        // −0.001, tetrahedron 0.985 and −0.004).
+        let last = t.last().unwrap();
+        assert!(last.volume_ratio > 0.98, "{name}: {}", last.volume_ratio);
+        assert!(
+            last.sphericity_change.abs() < 0.01,
+            "{name}: {}",
+            last.sphericity_change
+        );
+        // Ψ departure falls once the spheres of a capsule overlap (before, the body is a loose
+        // string of beads whose Ψ means little and wanders).
+        let touching: Vec<f64> = t
+            .iter()
+            .filter(|d| d.groove_depth_dp < 0.5)
+            .map(|d| d.sphericity_change.abs())
+            .collect();
+        assert!(touching.len() >= 3, "{name}");
+        for w in touching.windows(2) {
+            assert!(w[1] < w[0], "{name}: |ΔΨ| {touching:?}");
+        }
+    }
+}
+
+#[test]
+fn glued_masses_carry_the_union_mass_centre_and_inertia() {
+    let req = request(tetrapod(), 9, "pour-small.toml", 1);
+    let p = prepare(&req).unwrap();
+    for k in [2, 3, 5, 10, 20] {
+        let g = GluedTemplate::build(0, &p.template, k).unwrap();
+        println!(
+            "k {k}: {:?}, inertia error {:.2e} (uniform density {:.3}), min mass ratio {:.3}",
+            g.fit, g.inertia_rel_error, g.inertia_rel_error_uniform, g.min_mass_ratio
+        );
+        let m: f64 = g.spheres.iter().map(|s| s.mass_kg).sum();
+        assert!((m - p.template.mass_kg).abs() < 1e-12 * m);
+        assert!(
+            g.com_offset_m < 1e-6 * p.template.length_m,
+            "k {k}: {}",
+            g.com_offset_m
+        );
+        assert!(g.spheres.iter().all(|s| s.mass_kg > 0.0));
+        if g.fit == MassFit::MassComInertia {
+            assert!(g.inertia_rel_error < 1e-6, "k {k}: {}", g.inertia_rel_error);
+        }
+    }
+}
+
+/// The committed fixture: `tiny/` is the deck of 9 study tetrapods (k = 4, 13 spheres each) poured 60 mm into
+/// the 80 mm cylinder (`tiny.toml`), run with `mpirun -np 2 lmp` (LAMMPS 29 Sep 2021), dumps
+/// and log kept (docs/lammps.md says how it was made).
+#[test]
+fn importer_reads_the_committed_lammps_run() {
+    let dir = fixture("tiny");
+    let im = import(&dir).unwrap();
+    let r = &im.report;
+    assert_eq!(r.bodies, 9);
+    assert_eq!(r.atoms, 9 * 13);
+    assert_eq!(r.ranks, 2);
+    assert!(r.steps > 0 && r.simulated_s > 0.0);
+    // LAMMPS keeps bodies rigid to round-off.
+    assert!(r.max_fit_residual_m < 1e-9, "{}", r.max_fit_residual_m);
+    assert!(r.capsule_contacts <= r.sphere_contacts);
+    let pk = &im.packing;
+    assert_eq!(pk.bodies.len(), 9);
+    // Every body rests inside the cylinder and above the floor.
+    let rc = pk.container.radius_m;
+    for b in &pk.bodies {
+        for c in &b.capsules {
+            for x in [c.a_m, c.b_m] {
+                assert!(x.z > -0.1 * c.radius_m, "{x:?}");
+                assert!((x.x * x.x + x.y * x.y).sqrt() < rc, "{x:?}");
+            }
+        }
+        assert!((b.mass_kg - im.deck.templates[0].mass_kg).abs() < 1e-12);
+    }
+    assert!(pk.stats.porosity > 0.0 && pk.stats.porosity < 1.0);
+    // The bridge's analysis and verdict run on it as on aggfab's own packings.
+    let (v, _) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false).unwrap();
+    assert_eq!(v.count, 9);
+    assert!((v.analysis.porosity - pk.stats.porosity).abs() < 1e-12);
+    assert!(v.verdict.safety_factor.is_finite());
+}
+
+#[test]
+fn importer_rejects_a_truncated_dump_with_a_fix() {
+    let src = fixture("tiny");
+    let dir = temp_dir("trunc");
+    for f in std::fs::read_dir(&src).unwrap() {
+        let f = f.unwrap();
+        if f.file_type().unwrap().is_file() {
+            std::fs::copy(f.path(), dir.join(f.file_name())).unwrap();
+        }
+    }
+    let atoms = std::fs::read_to_string(dir.join("final_atoms.dump")).unwrap();
+    let cut: String = atoms.lines().take(20).collect::<Vec<_>>().join("\n");
+    std::fs::write(dir.join("final_atoms.dump"), cut).unwrap();
+    let e = import(&dir).unwrap_err().to_string();
+    assert!(e.contains("truncated") && e.contains("mpirun"), "{e}");
+    std::fs::remove_file(dir.join("final_scene.txt")).unwrap();
+    let e = import(&dir).unwrap_err().to_string();
+    assert!(
+        e.contains("final_scene.txt") && e.contains("missing"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn on_path(exe: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(exe).is_file()))
+}
+
+/// The must-show of issue 5: the deck runs under `mpirun -np 2 lmp` and, read back, gives the
+/// porosity of aggfab's own run of the same scene within 0.03.
+#[test]
+fn lammps_under_mpi_reproduces_aggfabs_porosity() {
+    if !on_path("lmp") || !on_path("mpirun") {
+        println!("skipped: lmp or mpirun is not on PATH (LAMMPS is not installed)");
+        return;
+    }
+    let req = request(tetrapod(), 60, "pour-small.toml", 1);
+    let t0 = std::time::Instant::now();
+    let own = pack(&req, None).unwrap();
+    let own_s = t0.elapsed().as_secs_f64();
+    let own_phi = analyse(&own.packing, own.sphericity).porosity;
+
+    let dir = temp_dir("mpi");
+    let p = prepare(&req).unwrap();
+    let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Auto, req.seed).unwrap();
+    write_deck(&dir, &deck, &[]).unwrap();
+    let t0 = std::time::Instant::now();
+    let out = std::process::Command::new("mpirun")
+        .args([
+            "-np",
+            "2",
+            "lmp",
+            "-in",
+            "in.aggfab",
+            "-log",
+            "log.lammps",
+            "-screen",
+            "none",
+        ])
+        // OpenMPI refuses root without these (containers, CI runners).
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMP_NUM_THREADS", "1")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let lmp_s = t0.elapsed().as_secs_f64();
+    assert!(
+        out.status.success(),
+        "lmp failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (v, r) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false).unwrap();
+    println!(
+        "60 tetrapods, pour: aggfab porosity {own_phi:.4} ({own_s:.1} s, {} contacts), LAMMPS {:.4} \
+         ({lmp_s:.1} s wall under mpirun -np 2, {} ranks, {} atoms, {} steps, {} contacts)",
+        own.packing.contacts.len(),
+        v.analysis.porosity,
+        r.ranks,
+        r.atoms,
+        r.steps,
+        v.packing.contacts.len()
+    );
+    assert_eq!(r.ranks, 2);
+    assert!(r.settled, "the LAMMPS pour did not settle");
+    assert!(
+        (v.analysis.porosity - own_phi).abs() <= 0.03,
+        "porosity: aggfab {own_phi:.4}, LAMMPS {:.4}",
+        v.analysis.porosity
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
