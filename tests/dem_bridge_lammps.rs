@@ -126,6 +126,33 @@ fn deck_has_rigid_bodies_a_granular_pair_style_and_one_atom_per_sphere() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// k spheres along a capsule lying on the floor are k springs in parallel: the deck's step
+/// keeps aggfab's stability limit (tcol/5 for Verlet) for that contact, tcol·sqrt(2/k)/5.
+#[test]
+fn deck_time_step_stays_stable_for_line_contacts_of_many_spheres() {
+    let req = request(tetrapod(), 30, "pour-small.toml", 3);
+    let p = prepare(&req).unwrap();
+    let spec = aggfab::dem::scene::BodySpec::single(p.template.clone(), p.count);
+    let ts = aggfab::dem::scene::time_step(&p.cfg, &spec).unwrap();
+    let few = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(4), 3).unwrap();
+    assert_eq!(few.plan.dt_s, ts.dt_s, "k = 4 keeps aggfab's step");
+    let many = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(16), 3).unwrap();
+    let limit = ts.tcol_s * (2.0f64 / 16.0).sqrt() / 5.0;
+    assert!(
+        (many.plan.dt_s - limit).abs() < 1e-12 * limit,
+        "{} vs {limit}",
+        many.plan.dt_s
+    );
+    assert!(
+        many.warnings
+            .iter()
+            .any(|w| w.contains("springs in parallel"))
+    );
+    // The same phases in time: the first later batch enters at aggfab's batch interval.
+    let t1 = many.plan.batches[1].time_s;
+    assert!((t1 - few.plan.batches[1].time_s).abs() <= many.plan.dt_s + few.plan.dt_s);
+}
+
 #[test]
 fn spheres_per_capsule_rejects_bad_counts_with_a_fix() {
     for bad in ["1", "0", "-3", "many", "1001"] {

@@ -105,7 +105,11 @@ pub struct ValidateArgs {
     pub lammps_spheres: String,
     /// Analyse and judge a finished LAMMPS run of a deck written with --lammps-deck: DIR is the
     /// deck directory after `mpirun -np N lmp -in in.aggfab` (the body and scene come from it)
-    #[arg(long = "from-lammps", value_name = "DIR")]
+    #[arg(
+        long = "from-lammps",
+        value_name = "DIR",
+        conflicts_with_all = ["shape", "sintered_from", "capsules", "count", "profile"]
+    )]
     pub from_lammps: Option<PathBuf>,
 }
 

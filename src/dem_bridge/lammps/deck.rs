@@ -211,13 +211,27 @@ pub struct DeckRequest {
 
 /// Builds the deck of `cfg` with `spec`'s bodies.
 pub fn build_deck(cfg: &SceneConfig, spec: &BodySpec, req: &DeckRequest) -> Result<Deck> {
-    let plan = plan_scene(cfg, spec, req.seed)?;
     let glued: Vec<GluedTemplate> = spec
         .templates
         .iter()
         .enumerate()
         .map(|(i, t)| GluedTemplate::build(i as u32, t, req.spheres.for_template(t)))
         .collect::<Result<_>>()?;
+    // A capsule lying on the floor or along a neighbour touches it with all its k spheres at
+    // once: k springs in parallel where aggfab has at most two (its cap contacts), so that
+    // contact's collision time is tcol·sqrt(2/k). The deck keeps dt within aggfab's own
+    // stability limit (tcol × the integrator's fraction) for that contact too; without this,
+    // k = 16 at the fast preset's tcol/10 launches bodies out of the box.
+    let ts = crate::dem::scene::time_step(cfg, spec)?;
+    let k_max = glued
+        .iter()
+        .map(|g| g.spheres_per_capsule)
+        .max()
+        .unwrap_or(2);
+    let dt_line =
+        ts.tcol_s * (2.0 / k_max.max(2) as f64).sqrt() * cfg.time.integrator.stable_tcol_fraction();
+    let dt = ts.dt_s.min(dt_line);
+    let plan = plan_scene(cfg, spec, req.seed, Some(dt))?;
     let poly = cfg.particles.polydispersity;
     let wsum: f64 = spec.weights.iter().sum();
     let m_ref = spec
@@ -286,6 +300,14 @@ pub fn build_deck(cfg: &SceneConfig, spec: &BodySpec, req: &DeckRequest) -> Resu
         [-margin, z_hi],
     ];
     let mut warnings = Vec::new();
+    if dt < ts.dt_s {
+        warnings.push(format!(
+            "dt {:.3e} s where aggfab runs {:.3e} s: {k_max} spheres along a capsule touch a wall or a parallel neighbour as {k_max} springs in parallel, and dt stays within tcol·sqrt(2/k)·{:.2} for them",
+            dt,
+            ts.dt_s,
+            cfg.time.integrator.stable_tcol_fraction()
+        ));
+    }
     for g in &glued {
         if g.fit != MassFit::MassComInertia {
             warnings.push(format!(
@@ -432,10 +454,7 @@ pub fn input_script(deck: &Deck) -> String {
         "# Written by aggfab {} (docs/lammps.md). Run in this directory:",
         env!("CARGO_PKG_VERSION")
     );
-    let _ = writeln!(
-        s,
-        "#   mpirun --allow-run-as-root -np 2 lmp -in {INPUT_FILE} -log {LOG_FILE}"
-    );
+    let _ = writeln!(s, "#   mpirun -np 2 lmp -in {INPUT_FILE} -log {LOG_FILE}");
     let _ = writeln!(
         s,
         "# then read the result back: aggfab validate --from-lammps <this directory> --json"
@@ -629,12 +648,15 @@ variable        px index *\nvariable        py index *\nvariable        pz index
                 s,
                 "fix             halt all halt 1 v_fpist >= {target_force_n:e} error continue"
             );
-            let _ = writeln!(s, "run             {approach_max_steps}");
-            s.push_str("unfix           halt\n");
+            // Whether the halt fired (the force at the final state, one step later and after
+            // the hold, may sit just under the target): the run ended before its last step.
             let _ = writeln!(
                 s,
-                "variable        settled equal v_fpist>={target_force_n:e}"
+                "variable        approach_end equal $(step+{approach_max_steps})"
             );
+            let _ = writeln!(s, "run             {approach_max_steps}");
+            s.push_str("unfix           halt\n");
+            s.push_str("variable        settled equal $(step<v_approach_end)\n");
             if hold_steps > 0 {
                 s.push_str("# hold the piston still\nvariable        zhold equal $(v_piston_z)\nunfix           pist\nregion          pist delete\nvariable        piston_z equal v_zhold\n");
                 s.push_str("region          pist plane 0 0 ${zhold} 0 0 -1 side in units box\n");

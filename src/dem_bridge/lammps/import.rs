@@ -62,7 +62,7 @@ fn bad(path: &Path, problem: impl Into<String>) -> Error {
     Error::input(
         path.display().to_string(),
         problem,
-        "run the deck to its end in this directory (mpirun --allow-run-as-root -np 2 lmp -in in.aggfab -log log.lammps), then read it back",
+        "run the deck to its end in this directory (mpirun -np 2 lmp -in in.aggfab -log log.lammps), then read it back",
     )
 }
 

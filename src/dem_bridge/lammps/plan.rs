@@ -115,12 +115,22 @@ fn step_when(from: u64, t_from: f64, dt: f64, reached: impl Fn(f64) -> bool) -> 
     (s, t)
 }
 
-/// The schedule of `cfg` with the bodies of `spec` and `seed`, as aggfab's DEM would run it.
-pub fn plan_scene(cfg: &SceneConfig, spec: &BodySpec, seed: u64) -> Result<ScenePlan> {
+/// The schedule of `cfg` with the bodies of `spec` and `seed`, as aggfab's DEM would run it,
+/// counted in steps of `dt_s` (`None`: the scene's own step; the phases then fall on aggfab's
+/// steps exactly, otherwise within one step of its times).
+pub fn plan_scene(
+    cfg: &SceneConfig,
+    spec: &BodySpec,
+    seed: u64,
+    dt_s: Option<f64>,
+) -> Result<ScenePlan> {
     // The DEM's own checks (profile, templates, count, container fits a body) and its radius.
     let run = SceneRun::new(cfg, spec, seed, Fidelity::Paper)?;
     let rc = run.state.container_radius_m;
-    let dt = time_step(cfg, spec)?.dt_s;
+    let dt = match dt_s {
+        Some(dt) => dt,
+        None => time_step(cfg, spec)?.dt_s,
+    };
     let poly = cfg.particles.polydispersity;
     let rb = spec
         .templates
