@@ -211,3 +211,22 @@ fn help_is_real() {
     assert!(out.status.success());
     assert!(text.contains("--sphericity") && text.contains("--edge") && text.contains("Examples"));
 }
+
+#[test]
+fn a_reader_that_closes_the_pipe_early_is_not_a_panic() {
+    // `aggfab shape ... | head -1`: the reader leaves before aggfab writes; the write fails
+    // with a broken pipe, which must end the run quietly, not in a panic (exit 101).
+    for args in [&["shape", "tetrapod", "--json"][..], &["shape", "star"][..]] {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_aggfab"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+    }
+}

@@ -138,8 +138,8 @@ pub fn run(args: CompensateArgs) -> Result<()> {
     }
     let r = &report;
     let b = |v: [f64; 3]| format!("{:.3} × {:.3} × {:.3} mm", v[0], v[1], v[2]);
-    println!("{} → {} ({})", out.input, out.output, part.label);
-    println!(
+    outln!("{} → {} ({})", out.input, out.output, part.label);
+    outln!(
         "  shrinkage LD {:.2} ± {:.2} %, PD {:.2} ± {:.2} % (PD = {:.4},{:.4},{:.4})",
         r.shrinkage_ld_pct,
         r.shrinkage_ld_sd_pct,
@@ -149,23 +149,23 @@ pub fn run(args: CompensateArgs) -> Result<()> {
         r.pd[1],
         r.pd[2]
     );
-    println!("  scale LD {:.5}, PD {:.5}", r.scale_ld, r.scale_pd);
-    println!("  nominal                {}", b(r.nominal_bbox_mm));
-    println!("  compensated (printed)  {}", b(r.compensated_bbox_mm));
-    println!(
+    outln!("  scale LD {:.5}, PD {:.5}", r.scale_ld, r.scale_pd);
+    outln!("  nominal                {}", b(r.nominal_bbox_mm));
+    outln!("  compensated (printed)  {}", b(r.compensated_bbox_mm));
+    outln!(
         "  sintered, compensated  {}  (band {} .. {})",
         b(r.predicted_sintered_bbox_mm),
         b(r.predicted_sintered_bbox_small_mm),
         b(r.predicted_sintered_bbox_large_mm)
     );
-    println!(
+    outln!(
         "  sintered, as printed   {}  (band {} .. {})",
         b(r.uncompensated_sintered_bbox_mm),
         b(r.uncompensated_sintered_bbox_small_mm),
         b(r.uncompensated_sintered_bbox_large_mm)
     );
     for n in &run.shrinkage.notes {
-        println!("  note: {n}");
+        outln!("  note: {n}");
     }
     Ok(())
 }

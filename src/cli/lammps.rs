@@ -65,7 +65,7 @@ pub fn write(dir: &Path, args: &ValidateArgs, req: &ValidateRequest) -> Result<(
         return super::print_json(&summary);
     }
     let d = &summary.departure;
-    println!(
+    outln!(
         "LAMMPS deck of the {} scene: {} {} bodies, {} atoms ({} spheres per capsule, {} per body), {} files in {}",
         summary.scene,
         summary.bodies,
@@ -76,7 +76,7 @@ pub fn write(dir: &Path, args: &ValidateArgs, req: &ValidateRequest) -> Result<(
         summary.files.len(),
         summary.deck_dir
     );
-    println!(
+    outln!(
         "  glued body  volume {:.1} % of the capsule body, Ψ {:.3} vs {:.3} ({:+.3}), grooves {:.3} dp deep",
         100.0 * d.volume_ratio,
         d.glued_sphericity,
@@ -85,9 +85,9 @@ pub fn write(dir: &Path, args: &ValidateArgs, req: &ValidateRequest) -> Result<(
         d.groove_depth_dp
     );
     for w in &summary.warnings {
-        println!("  warning     {w}");
+        outln!("  warning     {w}");
     }
-    println!("  run         {}", summary.run);
-    println!("  read back   {}", summary.read_back);
+    outln!("  run         {}", summary.run);
+    outln!("  read back   {}", summary.read_back);
     Ok(())
 }

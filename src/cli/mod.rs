@@ -1,5 +1,14 @@
 //! One module per subcommand: its arguments and how its result is printed.
 
+/// `println!` for results on stdout that does not panic when the reader has gone
+/// (`aggfab shape ... | head -1`): a closed pipe means the reader has what it wanted.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 pub mod compensate;
 pub mod lammps;
 pub mod pack;

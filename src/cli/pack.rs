@@ -238,7 +238,7 @@ pub fn run(args: PackArgs) -> Result<()> {
             checkpoint: args.checkpoint.as_ref().map(|p| p.display().to_string()),
         })?;
     } else {
-        println!(
+        outln!(
             "{} scene: {} {} bodies ({} capsules), {}",
             packing.scene.kind().name(),
             s.bodies,
@@ -246,33 +246,41 @@ pub fn run(args: PackArgs) -> Result<()> {
             s.capsules,
             s.stop_reason
         );
-        println!(
+        outln!(
             "  porosity    {:.4} (core {:.4}), bed {:.1} mm, max overlap {:.4} dp",
             s.porosity,
             s.porosity_core,
             s.bed_height_m * 1e3,
             s.max_overlap_dp
         );
-        println!(
+        outln!(
             "  time        {} steps of {:.3e} s = {:.3} s simulated in {:.1} s ({:.3e} body-steps/s, {} threads)",
-            s.steps, s.dt_s, s.simulated_s, s.wall_s, s.body_steps_per_s, s.threads
+            s.steps,
+            s.dt_s,
+            s.simulated_s,
+            s.wall_s,
+            s.body_steps_per_s,
+            s.threads
         );
-        println!(
+        outln!(
             "  contacts    {} between bodies (coordination {:.2}), {} with walls; kinetic energy {:.3e} J",
-            s.contacts, s.coordination, s.wall_contacts, s.kinetic_energy_j
+            s.contacts,
+            s.coordination,
+            s.wall_contacts,
+            s.kinetic_energy_j
         );
         if let Some(f) = packing.container.piston_force_n {
-            println!(
+            outln!(
                 "  piston      {:.1} N at z = {:.1} mm",
                 f,
                 packing.container.piston_z_m.unwrap_or(0.0) * 1e3
             );
         }
         for w in &s.warnings {
-            println!("  warning: {w}");
+            outln!("  warning: {w}");
         }
         if let Some(out) = &args.output {
-            println!("  wrote       {}", out.display());
+            outln!("  wrote       {}", out.display());
         }
     }
     Ok(())

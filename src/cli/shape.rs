@@ -87,24 +87,33 @@ pub fn run(args: ShapeArgs) -> Result<()> {
         let ar = summary
             .ar
             .map_or("mixed".to_string(), |a| format!("{a:.4}"));
-        println!(
+        outln!(
             "{} AR {ar}, dp {:.4} mm, {} capsules ({})",
-            summary.kind, summary.dp_mm, summary.capsule_count, summary.pose
+            summary.kind,
+            summary.dp_mm,
+            summary.capsule_count,
+            summary.pose
         );
-        println!(
+        outln!(
             "  volume      {:.3} mm³   surface {:.3} mm²",
-            summary.volume_mm3, summary.surface_mm2
+            summary.volume_mm3,
+            summary.surface_mm2
         );
-        println!(
+        outln!(
             "  sphericity  {:.4}        convexity {:.4} (hull {:.3} mm³)",
-            summary.sphericity, summary.convexity, summary.hull_volume_mm3
+            summary.sphericity,
+            summary.convexity,
+            summary.hull_volume_mm3
         );
         let b = summary.bbox_mm;
-        println!(
+        outln!(
             "  bbox        {:.3} × {:.3} × {:.3} mm, PD {:?}",
-            b[0], b[1], b[2], summary.pd
+            b[0],
+            b[1],
+            b[2],
+            summary.pd
         );
-        println!(
+        outln!(
             "  mesh        {} triangles, {} ({} resolution)",
             summary.triangles,
             if summary.watertight {
@@ -115,7 +124,7 @@ pub fn run(args: ShapeArgs) -> Result<()> {
             summary.resolution
         );
         if let Some(out) = &args.output {
-            println!("  wrote       {}", out.display());
+            outln!("  wrote       {}", out.display());
         }
     }
     Ok(())

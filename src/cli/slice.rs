@@ -103,7 +103,7 @@ pub fn run(args: SliceArgs) -> Result<()> {
         }
         let st = &job.stats;
         let hollow_layers = st.per_layer.iter().filter(|l| !l.infill_placed).count();
-        println!(
+        outln!(
             "{}: {} triangles, {:.1} mm³; {} layers of {} mm ({} without infill)",
             args.input.display(),
             job.report.triangles,
@@ -112,26 +112,30 @@ pub fn run(args: SliceArgs) -> Result<()> {
             st.layer_height_mm,
             hollow_layers
         );
-        println!(
+        outln!(
             "  paths       perimeter {:.1} mm, infill {:.1} mm, travel {:.1} mm",
-            st.perimeter_mm, st.infill_mm, st.travel_mm
+            st.perimeter_mm,
+            st.infill_mm,
+            st.travel_mm
         );
-        println!(
+        outln!(
             "  material    filament {:.1} mm, extruded {:.1} mm³ (solid fraction {:.3})",
-            st.filament_mm, st.extruded_volume_mm3, st.solid_fraction
+            st.filament_mm,
+            st.extruded_volume_mm3,
+            st.solid_fraction
         );
-        println!(
+        outln!(
             "  islands     {} infilled, {} hollow (narrow-region rule {})",
             st.infilled_islands,
             st.hollow_islands,
             if settings.narrow.enabled { "on" } else { "off" }
         );
-        println!(
+        outln!(
             "  time        {:.0} s estimated ({:.1} min)",
             st.print_time_s,
             st.print_time_s / 60.0
         );
-        println!("  wrote       {}", out.display());
+        outln!("  wrote       {}", out.display());
     }
     Ok(())
 }

@@ -179,7 +179,7 @@ pub fn run(args: ThermalArgs) -> Result<()> {
     if args.json {
         return super::print_json(&summary);
     }
-    println!(
+    outln!(
         "{} in {} ({} fidelity{})",
         summary.part,
         summary.program,
@@ -190,17 +190,19 @@ pub fn run(args: ThermalArgs) -> Result<()> {
             ""
         }
     );
-    println!(
+    outln!(
         "  mass loss (organic content {:.1} %):",
         summary.organic_content_pct
     );
     for s in &summary.mass_loss_stages {
-        println!(
+        outln!(
             "    {:<45} {:6.2} %  (cumulative {:6.2} %)",
-            s.name, s.loss_pct, s.cumulative_pct
+            s.name,
+            s.loss_pct,
+            s.cumulative_pct
         );
     }
-    println!(
+    outln!(
         "    peak rate {:.4} %/min at {:.0} °C; rate peaks at {}",
         summary.peak_mass_loss_rate_pct_per_min,
         summary.peak_mass_loss_rate_temp_c,
@@ -212,7 +214,7 @@ pub fn run(args: ThermalArgs) -> Result<()> {
             .join(", ")
     );
     let d = &summary.defect;
-    println!(
+    outln!(
         "  defect risk: {} (index {:.2}: gas load {:.1} % vs critical {:.1} %, {} mm wall, {:.0} °C)",
         d.level,
         d.index,
@@ -221,14 +223,18 @@ pub fn run(args: ThermalArgs) -> Result<()> {
         d.limiting_thickness_mm,
         d.at_temp_c
     );
-    println!("  linear shrinkage (positive = shrinks):      LD            PD");
+    outln!("  linear shrinkage (positive = shrinks):      LD            PD");
     for s in &summary.shrinkage_stages {
-        println!(
+        outln!(
             "    {:<38} {:6.2} ± {:4.2} %  {:6.2} ± {:4.2} %",
-            s.stage, s.ld_pct, s.ld_sd_pct, s.pd_pct, s.pd_sd_pct
+            s.stage,
+            s.ld_pct,
+            s.ld_sd_pct,
+            s.pd_pct,
+            s.pd_sd_pct
         );
     }
-    println!(
+    outln!(
         "    {:<38} {:6.2} ± {:4.2} %  {:6.2} ± {:4.2} %",
         "total",
         summary.shrinkage_ld_pct,
@@ -237,11 +243,11 @@ pub fn run(args: ThermalArgs) -> Result<()> {
         summary.shrinkage_pd_sd_pct
     );
     for n in &summary.notes {
-        println!("  note: {n}");
+        outln!("  note: {n}");
     }
     for (flag, p) in [("csv", &args.csv), ("plot", &args.plot)] {
         if let Some(p) = p {
-            println!("  wrote {} ({flag})", p.display());
+            outln!("  wrote {} ({flag})", p.display());
         }
     }
     Ok(())
@@ -284,16 +290,21 @@ fn run_fit(material: &ThermalMaterial, json: bool) -> Result<()> {
             profile_lines: lines,
         });
     }
-    println!(
+    outln!(
         "debinding fit: objective {:.4} after {} evaluations (Σ squared residuals / tolerance)",
-        deb.objective, deb.evaluations
+        deb.objective,
+        deb.evaluations
     );
-    println!(
+    outln!(
         "{:<38} {:>9} {:>9} {:>7}  {:<9} ok",
-        "fact", "SPEC", "model", "tol", "role"
+        "fact",
+        "SPEC",
+        "model",
+        "tol",
+        "role"
     );
     for f in deb.facts.iter().chain(&sin.facts) {
-        println!(
+        outln!(
             "{:<38} {:>9.3} {:>9.3} {:>7.3}  {:<9} {}",
             f.key,
             f.spec,
@@ -304,10 +315,13 @@ fn run_fit(material: &ThermalMaterial, json: bool) -> Result<()> {
         );
     }
     let c = &deb.defect;
-    println!(
+    outln!(
         "defect threshold: optimised/hollow {:.2} %, optimised/100 % infill {:.2} %, 5 °C/min/hollow {:.2} % → c_crit {:.2} %",
-        c.optimised_hollow_pct, c.optimised_full_pct, c.tga_hollow_pct, c.critical_pct
+        c.optimised_hollow_pct,
+        c.optimised_full_pct,
+        c.tga_hollow_pct,
+        c.critical_pct
     );
-    println!("\nprofile values (paste into the material profile):\n{lines}");
+    outln!("\nprofile values (paste into the material profile):\n{lines}");
     Ok(())
 }

@@ -372,7 +372,7 @@ fn report(
     if args.json {
         return super::print_json(&summary);
     }
-    println!(
+    outln!(
         "{} {} bodies ({} scene, {} preset): porosity {:.4} (core {:.4}), coordination {:.2}",
         summary.bodies,
         v.body_name,
@@ -383,7 +383,7 @@ fn report(
         a.coordination
     );
     if let Some(r) = lammps {
-        println!(
+        outln!(
             "  lammps      {} atoms on {} ranks, {} steps ({:.3} s simulated, loop {:.1} s), {} sphere contacts → {} capsule contacts, rigid fit within {:.1e} m",
             r.atoms,
             r.ranks,
@@ -396,17 +396,22 @@ fn report(
         );
     }
     if let Some(f) = &a.forces {
-        println!(
+        outln!(
             "  forces      P(f) type {:?}, tail k = {:.3} [{:.3}, {:.3}] over {} contacts",
-            f.dist_type, f.k_tail, f.k_tail_ci[0], f.k_tail_ci[1], f.contacts
+            f.dist_type,
+            f.k_tail,
+            f.k_tail_ci[0],
+            f.k_tail_ci[1],
+            f.contacts
         );
     }
-    println!(
+    outln!(
         "  stress      max i = {:.2}, 99.9 % i = {:.2}",
-        v.verdict.max_stress_ratio, v.verdict.q999_stress_ratio
+        v.verdict.max_stress_ratio,
+        v.verdict.q999_stress_ratio
     );
     let vd = &v.verdict;
-    println!(
+    outln!(
         "  verdict     {} — safety factor {:.2} (strength {:.1} MPa vs 99.9 % stress {:.2} MPa at {} kPa; max {:.2} MPa){}",
         if vd.pass { "PASS" } else { "FAIL" },
         vd.safety_factor,
@@ -421,7 +426,7 @@ fn report(
         }
     );
     for o in &summary.outputs {
-        println!("  wrote       {o}");
+        outln!("  wrote       {o}");
     }
     Ok(())
 }
