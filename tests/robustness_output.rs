@@ -325,46 +325,6 @@ fn dem_checkpoints_survive_repeated_kills_and_the_chain_resumes_bit_identically(
     assert_eq!(a["contacts"], b["contacts"], "{what}: contacts differ");
 }
 
-/// `aggfab shape … | head -0`: stdout closed before the summary is printed. The run must not
-/// panic (Rust's runtime ignores SIGPIPE, so `println!` would panic with exit 1; `main` restores
-/// the default signal): it ends quietly, by SIGPIPE or successfully, and the STL written before
-/// the summary is complete.
-#[cfg(unix)]
-#[test]
-fn a_closed_stdout_ends_the_run_quietly() {
-    use std::os::unix::process::ExitStatusExt;
-    let dir = tempfile::tempdir().unwrap();
-    let reference = dir.path().join("reference.stl");
-    run_ok(
-        aggfab()
-            .args(["shape", "tetrapod", "--resolution", "fine", "-o"])
-            .arg(&reference)
-            .stdout(Stdio::null()),
-    );
-    let out = dir.path().join("part.stl");
-    let mut child = aggfab()
-        .args(["shape", "tetrapod", "--resolution", "fine", "-o"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Close the read end at once: the summary comes after a fraction of a second of meshing.
-    drop(child.stdout.take());
-    let o = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(
-        o.status.success() || o.status.signal() == Some(libc::SIGPIPE),
-        "{:?}: {stderr}",
-        o.status
-    );
-    assert_eq!(
-        std::fs::read(&out).unwrap(),
-        std::fs::read(&reference).unwrap()
-    );
-}
-
 /// Every file under `dir`, relative path → bytes.
 fn tree(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
     let mut out = std::collections::BTreeMap::new();

@@ -159,12 +159,22 @@ pub struct Packed {
     pub packing: Packing,
 }
 
-/// The packing half of [`validate`] (the design load and strength are not read, except the
-/// material density).
-pub fn pack(
-    req: &ValidateRequest,
-    progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
-) -> Result<Packed> {
+/// A validation's scene, prepared but not run: the body and the scene exactly as the DEM will
+/// run them (for [`validate`], and for decks of other engines: [`super::lammps`]).
+#[derive(Clone, Debug)]
+pub struct PreparedScene {
+    pub body_name: String,
+    pub sintered: Option<SinteredShape>,
+    pub metrics: crate::geometry::Metrics,
+    pub template: BodyTemplate,
+    pub cfg: SceneConfig,
+    pub count: usize,
+    pub preset: BridgePreset,
+}
+
+/// Prepares the scene of a validation request: sinters the body, sizes the bed, applies the
+/// preset and the material density.
+pub fn prepare(req: &ValidateRequest) -> Result<PreparedScene> {
     req.strength.validate("material profile")?;
     let (name, capsules, sintered) = match &req.body {
         BodySource::Shape { shape, scale } => {
@@ -256,6 +266,32 @@ pub fn pack(
         }
     }
     cfg.validate("scene")?;
+    Ok(PreparedScene {
+        body_name: name,
+        sintered,
+        metrics,
+        template,
+        cfg,
+        count,
+        preset,
+    })
+}
+
+/// The packing half of [`validate`] (the design load and strength are not read, except the
+/// material density).
+pub fn pack(
+    req: &ValidateRequest,
+    progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
+) -> Result<Packed> {
+    let PreparedScene {
+        body_name: name,
+        sintered,
+        metrics,
+        template,
+        cfg,
+        count,
+        preset,
+    } = prepare(req)?;
     let opts = RunOptions {
         threads: req.threads,
         seed: req.seed,

@@ -88,13 +88,10 @@ pub fn read_custom(path: &std::path::Path) -> Result<CustomShapeFile> {
     Ok(file)
 }
 
-/// Resolves a request into a shape. `custom` is required for (and only for) `ShapeKind::Custom`.
-pub fn resolve(
-    kind: ShapeKind,
-    req: &ShapeRequest,
-    custom: Option<CustomShapeFile>,
-    res: Resolution,
-) -> Result<Shape> {
+/// The cheap checks of a request (finite, positive, in range, not over-determined), without
+/// solving anything: what [`resolve`] refuses before it starts, so a pipeline can refuse a
+/// scene before it runs any stage. `has_custom`: a capsule file is given.
+pub fn check_request(kind: ShapeKind, req: &ShapeRequest, has_custom: bool) -> Result<()> {
     for (name, v) in [
         ("--ar", req.ar),
         ("--dp", req.dp_mm),
@@ -140,9 +137,20 @@ pub fn resolve(
         }
     }
     if kind == ShapeKind::Custom {
-        return resolve_custom(req, custom, res);
+        if req.ar.is_some()
+            || req.dp_mm.is_some()
+            || req.sphericity.is_some()
+            || req.edge_mm.is_some()
+        {
+            return Err(Error::input(
+                "shape custom",
+                "--ar, --dp, --sphericity and --edge do not apply to a capsule file",
+                "drop them (use --volume to scale the custom shape uniformly)",
+            ));
+        }
+        return Ok(());
     }
-    if custom.is_some() {
+    if has_custom {
         return Err(Error::input(
             "--capsules",
             format!("a capsule file only applies to kind custom, not {kind}"),
@@ -157,7 +165,7 @@ pub fn resolve(
         ));
     }
     if kind == ShapeKind::Sphere {
-        return resolve_sphere(req, res);
+        return check_sphere(req);
     }
     let given = [
         req.ar.is_some(),
@@ -184,6 +192,23 @@ pub fn resolve(
             "both set the aspect ratio",
             "give one of them and a size (--dp, --volume or --edge)",
         ));
+    }
+    Ok(())
+}
+
+/// Resolves a request into a shape. `custom` is required for (and only for) `ShapeKind::Custom`.
+pub fn resolve(
+    kind: ShapeKind,
+    req: &ShapeRequest,
+    custom: Option<CustomShapeFile>,
+    res: Resolution,
+) -> Result<Shape> {
+    check_request(kind, req, custom.is_some())?;
+    if kind == ShapeKind::Custom {
+        return resolve_custom(req, custom, res);
+    }
+    if kind == ShapeKind::Sphere {
+        return resolve_sphere(req, res);
     }
     let mut req = req.clone();
     fill_defaults(kind, &mut req);
@@ -241,7 +266,8 @@ fn fill_defaults(kind: ShapeKind, req: &mut ShapeRequest) {
     }
 }
 
-fn resolve_sphere(req: &ShapeRequest, res: Resolution) -> Result<Shape> {
+/// What a sphere request may hold: AR and sphericity only as 1, one size.
+fn check_sphere(req: &ShapeRequest) -> Result<()> {
     if let Some(ar) = req.ar {
         if (ar - 1.0).abs() > 1e-12 {
             return Err(Error::input(
@@ -260,12 +286,22 @@ fn resolve_sphere(req: &ShapeRequest, res: Resolution) -> Result<Shape> {
             ));
         }
     }
+    if req.dp_mm.is_some() && req.volume_mm3.is_some() {
+        return Err(Error::input(
+            "--dp/--volume",
+            "a sphere is fixed by one size; both were given",
+            "give --dp or --volume",
+        ));
+    }
+    Ok(())
+}
+
+/// A sphere from a request that `check_sphere` accepted.
+fn resolve_sphere(req: &ShapeRequest, res: Resolution) -> Result<Shape> {
     let dp = match (req.dp_mm, req.volume_mm3) {
         (Some(_), Some(_)) => {
-            return Err(Error::input(
-                "--dp/--volume",
-                "a sphere is fixed by one size; both were given",
-                "give --dp or --volume",
+            return Err(Error::Internal(
+                "a sphere request with both dp and volume passed check_sphere".into(),
             ));
         }
         (Some(dp), None) => dp,
@@ -287,14 +323,7 @@ fn resolve_custom(
             "pass --capsules FILE.json",
         ));
     };
-    if req.ar.is_some() || req.dp_mm.is_some() || req.sphericity.is_some() || req.edge_mm.is_some()
-    {
-        return Err(Error::input(
-            "shape custom",
-            "--ar, --dp, --sphericity and --edge do not apply to a capsule file",
-            "drop them (use --volume to scale the custom shape uniformly)",
-        ));
-    }
+    // check_request has refused --ar, --dp, --sphericity and --edge with a capsule file.
     let shape = Shape::custom(file.capsules, file.pd)?;
     match req.volume_mm3 {
         None => Ok(shape),

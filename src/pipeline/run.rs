@@ -51,7 +51,6 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary> {
         scene.fidelity = f;
     }
     let stages = plan(&scene);
-    // Every input is checked before anything is written: a bad scene leaves no output behind.
     super::stages::preflight(&scene, &stages)?;
     std::fs::create_dir_all(&opts.out_dir).map_err(|e| {
         Error::input(

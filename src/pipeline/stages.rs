@@ -146,42 +146,42 @@ pub fn execute(runner: &mut Runner<'_>, stages: &[StageId]) -> Result<Outputs> {
     Ok(out)
 }
 
-/// Checks, before the output directory is touched, every input the planned stages will read:
-/// the part (STL parsed, or the shape parameters resolved), the print, material and furnace
-/// profiles, and the DEM scene. A scene that names a missing file or gives contradictory
-/// parameters is then refused with one error and no output (issue 7); the stages still check
-/// what only their computation can tell (an unrepairable mesh, an unstable packing).
+/// Refuses a bad scene before any stage runs or any output directory is made: every file the
+/// planned stages read is opened and parsed, shape parameters are checked (not solved), and the
+/// verdict's load must be there. The stages check again (they are also library entry points);
+/// this only moves the refusal before the work.
 pub fn preflight(scene: &Scene, stages: &[StageId]) -> Result<()> {
-    let origin = scene.origin.as_str();
-    let part = &scene.part;
-    let pd = part.pd.unwrap_or([0.0, 0.0, 1.0]);
-    print_frame(pd).map_err(|e| scoped(origin, "[part] pd", e))?;
-    if let Some(stl) = &part.stl {
-        geometry::stl::read_stl_file(stl).map_err(|e| scoped(origin, "[part] stl", e))?;
-    } else {
-        let kind: ShapeKind = part
-            .shape
-            .as_deref()
-            .unwrap_or("tetrahedron")
-            .parse()
-            .map_err(|e| scoped(origin, "[part] shape", e))?;
-        let custom = match &part.capsules {
-            Some(p) => Some(
-                geometry::solve::read_custom(p)
-                    .map_err(|e| scoped(origin, "[part] capsules", e))?,
-            ),
-            None => None,
-        };
-        let req = ShapeRequest {
-            ar: part.ar,
-            dp_mm: part.dp_mm,
-            volume_mm3: part.volume_mm3,
-            sphericity: part.sphericity,
-            edge_mm: part.edge_mm,
-        };
-        let res = preset(scene).geometry.validate()?;
-        geometry::solve::resolve(kind, &req, custom, res)
-            .map_err(|e| scoped(origin, "[part]", e))?;
+    let origin = &scene.origin;
+    if stages.contains(&StageId::Shape) {
+        let part = &scene.part;
+        if let Some(pd) = part.pd {
+            print_frame(pd).map_err(|e| scoped(origin, "[part] pd", e))?;
+        }
+        match &part.stl {
+            Some(stl) => {
+                slicer::load_stl(stl)?;
+            }
+            None => {
+                let kind: ShapeKind = part
+                    .shape
+                    .as_deref()
+                    .unwrap_or("tetrahedron")
+                    .parse()
+                    .map_err(|e| scoped(origin, "[part] shape", e))?;
+                let req = ShapeRequest {
+                    ar: part.ar,
+                    dp_mm: part.dp_mm,
+                    volume_mm3: part.volume_mm3,
+                    sphericity: part.sphericity,
+                    edge_mm: part.edge_mm,
+                };
+                geometry::solve::check_request(kind, &req, part.capsules.is_some())
+                    .map_err(|e| scoped(origin, "[part]", e))?;
+                if let Some(c) = &part.capsules {
+                    geometry::solve::read_custom(c)?;
+                }
+            }
+        }
     }
     if stages.contains(&StageId::Slice) {
         slice_settings(scene)?;
@@ -198,7 +198,16 @@ pub fn preflight(scene: &Scene, stages: &[StageId]) -> Result<()> {
     }
     if stages.contains(&StageId::Pack) {
         scene_kind(scene)?;
+    }
+    if stages.contains(&StageId::Verdict) || stages.contains(&StageId::Pack) {
         strength_of(scene)?;
+    }
+    if stages.contains(&StageId::Verdict) && scene.verdict.design_load_kpa.is_none() {
+        return Err(Error::input(
+            format!("{origin}: [verdict] design_load_kpa"),
+            "the verdict needs a design load",
+            "set design_load_kpa, e.g. 700",
+        ));
     }
     Ok(())
 }
@@ -683,6 +692,9 @@ fn pack_stage(runner: &mut Runner<'_>, sinter: &Cached<SinterResult>) -> Result<
             "wall_s": st.wall_s,
             "max_overlap_dp": st.max_overlap_dp,
             "stop_reason": st.stop_reason,
+            // What the DEM modelled (only what the scene needs: no rotation for frictionless
+            // spheres, no tangential springs at μ = 0).
+            "models": st.features,
         }),
     );
     Ok(done)
