@@ -18,8 +18,8 @@ use std::path::PathBuf;
 /// tcol/20, settling for 2·sqrt(2h/g) from a lattice 1 dp apart; `fast` a 100 mm bed or 4 L × 1 D
 /// with the DEM's `fast` preset, settling for 1.5·sqrt(2h/g) from a lattice 0.5 dp apart (the
 /// fall from the lattice takes sqrt(2h/g); SPEC's factor 3 is generous). The cylinder is
-/// never narrower than twice as many volume-equivalent diameters as lengths (8 d_eq at
-/// `fast`), so that near-spherical bodies still have a few across. The measured trade
+/// never narrower than 8 volume-equivalent diameters
+/// ([`MIN_COMPRESS_DIAMETER_DEQ`]), so that near-spherical bodies still have a few across. The measured trade
 /// (wall time, deviation of porosity and k from `paper`) is in docs/dem_bridge.md.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct BridgePreset {
@@ -113,6 +113,20 @@ pub struct Validation {
     pub packing: Packing,
 }
 
+/// Narrowest compression cylinder, in volume-equivalent diameters: near-spherical bodies
+/// (L ≈ d_eq) keep at least 8 across at every preset, as the `fast` preset's 4 L would leave
+/// only 4. At `paper` the SPEC's 10 L is always wider, so the study's set-up is kept.
+pub const MIN_COMPRESS_DIAMETER_DEQ: f64 = 8.0;
+
+impl BridgePreset {
+    /// Compression cylinder diameter, m, for a body of overall length `length_m` and
+    /// volume-equivalent diameter `d_eq_m`: `compress_diameter_lengths` × L (SPEC §4: 10 L),
+    /// never narrower than [`MIN_COMPRESS_DIAMETER_DEQ`] × d_eq.
+    pub fn compress_diameter_m(&self, length_m: f64, d_eq_m: f64) -> f64 {
+        (self.compress_diameter_lengths * length_m).max(MIN_COMPRESS_DIAMETER_DEQ * d_eq_m)
+    }
+}
+
 /// Solid fraction a packing of this convexity reaches roughly, to size a bed: 0.6 for
 /// spheres, falling with the square root of the convexity Ω (tetrapods, Ω ≈ 0.19, pack to
 /// about 0.28, SPEC-scale pours measured in docs/dem.md).
@@ -178,8 +192,7 @@ pub fn validate(
         (None, SceneKind::Compress) => {
             if req.profile.is_none() {
                 let d_eq = (6.0 * v_body_m3 / std::f64::consts::PI).cbrt();
-                let k = preset.compress_diameter_lengths;
-                let d = (k * template.length_m).max(2.0 * k * d_eq);
+                let d = preset.compress_diameter_m(template.length_m, d_eq);
                 // The scene's target force is for its own cylinder: keep the pressure.
                 let spec_d = match (
                     cfg.container.diameter_mm,
@@ -244,4 +257,32 @@ pub fn validate(
         verdict,
         packing,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_compression_cylinder_is_the_spec_10_lengths() {
+        // SPEC §4: cylinder diameter 10 L. A sphere of dp 5 mm (L = d_eq = 5 mm) gets 50 mm,
+        // a star of L/dp 3 at dp 5 (L 15 mm, d_eq 10.7 mm) 150 mm.
+        let paper = BridgePreset::of(dem::Fidelity::Paper);
+        assert!((paper.compress_diameter_m(5e-3, 5e-3) - 50e-3).abs() < 1e-12);
+        assert!((paper.compress_diameter_m(15e-3, 10.7e-3) - 150e-3).abs() < 1e-12);
+        // Long bodies are sized by their length at every preset.
+        for f in [dem::Fidelity::Fast, dem::Fidelity::Standard] {
+            let p = BridgePreset::of(f);
+            let d = p.compress_diameter_m(55e-3, 17.8e-3);
+            assert!((d - p.compress_diameter_lengths * 55e-3).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn near_spheres_keep_eight_diameters_across_at_fast_and_standard() {
+        for f in [dem::Fidelity::Fast, dem::Fidelity::Standard] {
+            let d = BridgePreset::of(f).compress_diameter_m(5e-3, 5e-3);
+            assert!((d - 40e-3).abs() < 1e-12, "{f:?}: {d}");
+        }
+    }
 }
