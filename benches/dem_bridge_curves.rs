@@ -13,14 +13,16 @@
 //! - `report`: no runs; tables and figures from the records already in `CURVES_OUT`.
 //!
 //! Other knobs: `CURVES_PRESET` (the tetrapod/star sweeps' preset, default fast),
-//! `CURVES_SEEDS` (default 1), `CURVES_THREADS` (default 2), `CURVES_OUT` (records and SVGs,
-//! default target/dem_bridge_curves). Every run appends one JSON line to
-//! `CURVES_OUT/<sweep>.jsonl` (rewritten atomically); a run whose key (sweep, shape, AR,
-//! preset, seed) is already there is skipped, so an interrupted sweep resumes where it stopped.
-//! After the runs the program prints the Markdown tables of every record in the directory and
-//! writes the figures (`aggfab::report::plot`).
+//! `CURVES_SEEDS` (default 1), `CURVES_COUNT` (bodies per run; default: from the preset's bed),
+//! `CURVES_THREADS` (default 1), `CURVES_OUT` (records and SVGs, default
+//! docs/figures/dem_bridge). Every run appends one JSON line to `CURVES_OUT/<sweep>.jsonl` and
+//! one row to `CURVES_OUT/<sweep>.csv` (both rewritten atomically after each run, so a stopped
+//! sweep keeps what it finished); a run whose key (sweep, shape, AR, preset, seed, count) is
+//! already there is skipped, so an interrupted sweep resumes where it stopped. After the runs
+//! the program prints the Markdown tables of every record in the directory and writes the
+//! figures (`aggfab::report::plot`).
 //!
-//! `CURVES_SWEEP=tetrapod CURVES_SEEDS=1,2 cargo bench --bench dem_bridge_curves`
+//! `CURVES_SWEEP=tetrapod CURVES_SEEDS=1,2 nice -n 10 cargo bench --bench dem_bridge_curves`
 
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::forces::DistributionType;
@@ -53,6 +55,9 @@ struct Record {
     convexity: f64,
     preset: String,
     seed: u64,
+    /// The body count asked for (`CURVES_COUNT`); `None`: the preset's bed.
+    #[serde(default)]
+    count: Option<usize>,
     threads: usize,
     bodies: usize,
     porosity: f64,
@@ -98,6 +103,7 @@ fn matches(r: &Record, job: &Job) -> bool {
         && (r.ar - job.ar).abs() < 1e-9
         && r.preset == job.preset.name()
         && r.seed == job.seed
+        && r.count == job.count
         && job.dp_mm.is_none_or(|d| (r.dp_mm - d).abs() < 1e-6)
 }
 
@@ -136,6 +142,7 @@ struct Job {
     volume_mm3: Option<f64>,
     preset: Fidelity,
     seed: u64,
+    count: Option<usize>,
 }
 
 fn run(job: &Job, threads: usize) -> Record {
@@ -166,7 +173,7 @@ fn run(job: &Job, threads: usize) -> Record {
         },
         scene: job.scene,
         profile: None,
-        count: None,
+        count: job.count,
         fidelity: job.preset,
         threads: Some(threads),
         seed: job.seed,
@@ -192,6 +199,7 @@ fn run(job: &Job, threads: usize) -> Record {
         convexity: metrics.convexity,
         preset: job.preset.name().to_string(),
         seed: job.seed,
+        count: job.count,
         threads,
         bodies: a.bodies,
         porosity: a.porosity,
@@ -240,6 +248,67 @@ fn read_records(path: &Path) -> Vec<Record> {
         .collect()
 }
 
+/// The records of one sweep as CSV, one run a row (P(f) and the warnings left out).
+fn write_csv(path: &Path, records: &[Record]) {
+    let opt = |x: Option<f64>| x.map(|v| format!("{v}")).unwrap_or_default();
+    let mut text = String::from(
+        "sweep,case,shape,scene,ar,dp_mm,volume_mm3,sphericity,convexity,preset,seed,count,\
+         threads,bodies,porosity,porosity_core,coordination,particle_contacts,k_tail,k_tail_ci_lo,\
+         k_tail_ci_hi,tail_contacts,dist_type,low_force_depletion,max_i,q999_i,q99_i,\
+         bed_height_mm,container_diameter_mm,dt_s,steps,simulated_s,settled,\
+         max_overlap_dp_run,dem_wall_s,wall_s,load_start,load_end\n",
+    );
+    for r in records {
+        let ci = r
+            .k_tail_ci
+            .map(|c| (Some(c[0]), Some(c[1])))
+            .unwrap_or((None, None));
+        let row = [
+            r.sweep.clone(),
+            r.case.clone(),
+            r.shape.clone(),
+            r.scene.clone(),
+            format!("{}", r.ar),
+            format!("{}", r.dp_mm),
+            format!("{}", r.volume_mm3),
+            format!("{}", r.sphericity),
+            format!("{}", r.convexity),
+            r.preset.clone(),
+            format!("{}", r.seed),
+            r.count.map(|c| c.to_string()).unwrap_or_default(),
+            format!("{}", r.threads),
+            format!("{}", r.bodies),
+            format!("{}", r.porosity),
+            format!("{}", r.porosity_core),
+            format!("{}", r.coordination),
+            format!("{}", r.particle_contacts),
+            opt(r.k_tail),
+            opt(ci.0),
+            opt(ci.1),
+            r.tail_contacts.map(|c| c.to_string()).unwrap_or_default(),
+            r.dist_type.clone().unwrap_or_default(),
+            opt(r.low_force_depletion),
+            format!("{}", r.max_i),
+            format!("{}", r.q999_i),
+            opt(r.q99_i),
+            format!("{}", r.bed_height_mm),
+            format!("{}", r.container_diameter_mm),
+            format!("{}", r.dt_s),
+            format!("{}", r.steps),
+            format!("{}", r.simulated_s),
+            format!("{}", r.settled),
+            format!("{}", r.max_overlap_dp_run),
+            format!("{}", r.dem_wall_s),
+            format!("{}", r.wall_s),
+            r.load_start.clone(),
+            r.load_end.clone(),
+        ];
+        text.push_str(&row.join(","));
+        text.push('\n');
+    }
+    aggfab::output::write_bytes_atomic(path, &[], text.as_bytes()).expect("CSV written");
+}
+
 fn write_records(path: &Path, records: &[Record]) {
     let mut text = String::new();
     for r in records {
@@ -255,6 +324,7 @@ fn jobs(sweep: &str) -> Vec<Job> {
         .unwrap_or_else(|_| "fast".into())
         .parse()
         .expect("CURVES_PRESET: fast, standard or paper");
+    let count: Option<usize> = env_list::<usize>("CURVES_COUNT", "").first().copied();
     let mut out = Vec::new();
     match sweep {
         "tetrapod" => {
@@ -270,6 +340,7 @@ fn jobs(sweep: &str) -> Vec<Job> {
                         volume_mm3: Some(STUDY_VOLUME_MM3),
                         preset,
                         seed,
+                        count,
                     });
                 }
             }
@@ -288,6 +359,7 @@ fn jobs(sweep: &str) -> Vec<Job> {
                         volume_mm3: None,
                         preset,
                         seed,
+                        count,
                     });
                 }
             }
@@ -325,6 +397,7 @@ fn jobs(sweep: &str) -> Vec<Job> {
                             volume_mm3: vol,
                             preset: p,
                             seed,
+                            count,
                         });
                     }
                 }
@@ -606,9 +679,8 @@ fn fidelity_report(records: &[Record], out: &Path) {
                 .collect()
         };
         let paper = of("paper");
-        let pm = |f: &dyn Fn(&Record) -> f64| {
-            mean_sd(&paper.iter().map(|r| f(r)).collect::<Vec<_>>()).0
-        };
+        let pm =
+            |f: &dyn Fn(&Record) -> f64| mean_sd(&paper.iter().map(|r| f(r)).collect::<Vec<_>>()).0;
         let (pe, pc, pk) = (
             pm(&|r| r.porosity),
             pm(&|r| r.porosity_core),
@@ -620,9 +692,8 @@ fn fidelity_report(records: &[Record], out: &Path) {
             if rs.is_empty() {
                 continue;
             }
-            let col = |f: &dyn Fn(&Record) -> f64| {
-                mean_sd(&rs.iter().map(|r| f(r)).collect::<Vec<_>>())
-            };
+            let col =
+                |f: &dyn Fn(&Record) -> f64| mean_sd(&rs.iter().map(|r| f(r)).collect::<Vec<_>>());
             let (e, esd) = col(&|r| r.porosity);
             let (c, csd) = col(&|r| r.porosity_core);
             let (k, ksd) = col(&|r| r.k_tail.unwrap_or(f64::NAN));
@@ -678,10 +749,10 @@ fn save(fig: &Figure, path: &Path) {
 
 fn main() {
     let out = PathBuf::from(
-        std::env::var("CURVES_OUT").unwrap_or_else(|_| "target/dem_bridge_curves".into()),
+        std::env::var("CURVES_OUT").unwrap_or_else(|_| "docs/figures/dem_bridge".into()),
     );
     std::fs::create_dir_all(&out).expect("CURVES_OUT is writable");
-    let threads: usize = env_list("CURVES_THREADS", "2")[0];
+    let threads: usize = env_list("CURVES_THREADS", "1")[0];
     let sweeps: Vec<String> = env_list("CURVES_SWEEP", "tetrapod");
     println!(
         "# dem_bridge_curves: sweeps {sweeps:?}, {threads} threads, out {} (load {})",
@@ -694,7 +765,12 @@ fn main() {
         for job in jobs(sweep) {
             let done = records.iter().any(|r| matches(r, &job));
             if done {
-                println!("skip {} {} seed {} (recorded)", job.case, job.preset.name(), job.seed);
+                println!(
+                    "skip {} {} seed {} (recorded)",
+                    job.case,
+                    job.preset.name(),
+                    job.seed
+                );
                 continue;
             }
             let r = run(&job, threads);
@@ -716,6 +792,10 @@ fn main() {
             );
             records.push(r);
             write_records(&path, &records);
+            write_csv(&path.with_extension("csv"), &records);
+        }
+        if !records.is_empty() {
+            write_csv(&path.with_extension("csv"), &records);
         }
     }
     let mut all = Vec::new();
@@ -726,4 +806,3 @@ fn main() {
     star_report(&all, &out);
     fidelity_report(&all, &out);
 }
-
