@@ -470,7 +470,15 @@ fn tetrapod_report(records: &[Record], out: &Path) {
     };
     for preset in &presets {
         let (mut psi, mut ar, mut eps, mut core) = (vec![], vec![], vec![], vec![]);
+        // Every run (seed) as a point, to show the scatter around the mean lines.
+        let (mut run_psi, mut run_ar, mut run_eps, mut run_core) = (vec![], vec![], vec![], vec![]);
         for ((p, _), rs) in groups.iter().filter(|(k, _)| &k.0 == preset) {
+            for r in rs {
+                run_psi.push(r.sphericity);
+                run_ar.push(r.ar);
+                run_eps.push(r.porosity);
+                run_core.push(r.porosity_core);
+            }
             let (e, esd) = mean_sd(&rs.iter().map(|r| r.porosity).collect::<Vec<_>>());
             let (c, csd) = mean_sd(&rs.iter().map(|r| r.porosity_core).collect::<Vec<_>>());
             let (z, _) = mean_sd(&rs.iter().map(|r| r.coordination).collect::<Vec<_>>());
@@ -497,20 +505,32 @@ fn tetrapod_report(records: &[Record], out: &Path) {
             eps.push(e);
             core.push(c);
         }
-        for (fig, x) in [(&mut fig_psi, &psi), (&mut fig_ar, &ar)] {
+        for (fig, x, run_x) in [(&mut fig_psi, &psi, &run_psi), (&mut fig_ar, &ar, &run_ar)] {
             *fig = fig
                 .clone()
                 .with(Series::new(
-                    format!("whole ({preset})"),
+                    format!("whole, mean ({preset})"),
                     x.clone(),
                     eps.clone(),
                     Style::Line,
                 ))
                 .with(Series::new(
-                    format!("core ({preset})"),
+                    format!("core, mean ({preset})"),
                     x.clone(),
                     core.clone(),
                     Style::Line,
+                ))
+                .with(Series::new(
+                    format!("whole, each seed ({preset})"),
+                    run_x.clone(),
+                    run_eps.clone(),
+                    Style::Points,
+                ))
+                .with(Series::new(
+                    format!("core, each seed ({preset})"),
+                    run_x.clone(),
+                    run_core.clone(),
+                    Style::Points,
                 ));
         }
     }
@@ -550,7 +570,13 @@ fn star_report(records: &[Record], out: &Path) {
     for preset in &presets {
         let (mut psi, mut k, mut lo, mut hi, mut mx, mut q) =
             (vec![], vec![], vec![], vec![], vec![], vec![]);
+        let (mut run_psi, mut run_k, mut run_max) = (vec![], vec![], vec![]);
         for ((p, _), rs) in groups.iter().filter(|(k, _)| &k.0 == preset) {
+            for r in rs {
+                run_psi.push(r.sphericity);
+                run_k.push(r.k_tail.unwrap_or(f64::NAN));
+                run_max.push(r.max_i);
+            }
             let r0 = &rs[0];
             let ks: Vec<f64> = rs.iter().filter_map(|r| r.k_tail).collect();
             let (km, ksd) = mean_sd(&ks);
@@ -615,35 +641,47 @@ fn star_report(records: &[Record], out: &Path) {
         }
         fig_k = fig_k
             .with(Series::new(
-                format!("k ({preset})"),
+                format!("k, mean ({preset})"),
                 psi.clone(),
                 k,
                 Style::Line,
             ))
             .with(Series::new(
-                format!("95 % CI low ({preset})"),
+                format!("k, each seed ({preset})"),
+                run_psi.clone(),
+                run_k,
+                Style::Points,
+            ))
+            .with(Series::new(
+                format!("95 % CI low, seed 1 ({preset})"),
                 psi.clone(),
                 lo,
                 Style::Points,
             ))
             .with(Series::new(
-                format!("95 % CI high ({preset})"),
+                format!("95 % CI high, seed 1 ({preset})"),
                 psi.clone(),
                 hi,
                 Style::Points,
             ));
         fig_s = fig_s
             .with(Series::new(
-                format!("max i ({preset})"),
+                format!("max i, mean ({preset})"),
                 psi.clone(),
                 mx,
                 Style::Line,
             ))
             .with(Series::new(
-                format!("99.9 % i ({preset})"),
+                format!("99.9 % i, mean ({preset})"),
                 psi.clone(),
                 q,
                 Style::Line,
+            ))
+            .with(Series::new(
+                format!("max i, each seed ({preset})"),
+                run_psi,
+                run_max,
+                Style::Points,
             ));
     }
     save(&fig_k, &out.join("star_k_vs_sphericity.svg"));
@@ -663,7 +701,9 @@ fn fidelity_report(records: &[Record], out: &Path) {
     println!(
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
-    let mut cases: Vec<String> = recs.iter().map(|r| r.case.clone()).collect();
+    // A case is a body and a scene at a body count: each preset's own bed, or one count for all.
+    let mut cases: Vec<(String, Option<usize>)> =
+        recs.iter().map(|r| (r.case.clone(), r.count)).collect();
     cases.sort();
     cases.dedup();
     let mut fig = Figure::new(
@@ -671,10 +711,14 @@ fn fidelity_report(records: &[Record], out: &Path) {
         "wall time, s",
         "|Δ porosity_core|",
     );
-    for case in &cases {
+    for (case_name, count) in &cases {
+        let case = &match count {
+            Some(n) => format!("{case_name}, {n} bodies at every preset"),
+            None => format!("{case_name}, each preset's bed"),
+        };
         let of = |p: &str| -> Vec<&Record> {
             recs.iter()
-                .filter(|r| &r.case == case && r.preset == p)
+                .filter(|r| &r.case == case_name && r.count == *count && r.preset == p)
                 .copied()
                 .collect()
         };
