@@ -627,16 +627,20 @@ fn star_report(records: &[Record], out: &Path) {
             hi.push(ci[1]);
             mx.push(mxm);
             q.push(qm);
-            if let Some(pf) = &r0.pf {
-                if [1.1, 3.0, 11.0].iter().any(|a| (a - r0.ar).abs() < 1e-9) {
-                    let f: Vec<f64> = (0..pf.len()).map(|i| (i as f64 + 0.5) * 0.2).collect();
-                    fig_pf = fig_pf.with(Series::new(
-                        format!("L/dp {} (Ψ {:.2}, {p})", r0.ar, r0.sphericity),
-                        f,
-                        pf.clone(),
-                        Style::Line,
-                    ));
-                }
+            // P(f) of seed 1 for three stars: near-sphere, SPEC's L/dp 3, the longest.
+            if let Some(pf) = &r0.pf
+                && [1.1, 3.0, 11.0].iter().any(|a| (a - r0.ar).abs() < 1e-9)
+            {
+                let f: Vec<f64> = (0..pf.len()).map(|i| (i as f64 + 0.5) * 0.2).collect();
+                fig_pf = fig_pf.with(Series::new(
+                    format!(
+                        "L/dp {} (Ψ {:.2}, {p}, seed {})",
+                        r0.ar, r0.sphericity, r0.seed
+                    ),
+                    f,
+                    pf.clone(),
+                    Style::Line,
+                ));
             }
         }
         fig_k = fig_k

@@ -41,12 +41,17 @@ shapes() {
 
 case "$what" in
 shapes) shapes ;;
-tetrapod) CURVES_SWEEP=tetrapod CURVES_AR="$tetrapod_ar" CURVES_SEEDS=1,2 bench ;;
-star) CURVES_SWEEP=star CURVES_AR="$star_ar" CURVES_SEEDS=1,2 bench ;;
+tetrapod)
+    CURVES_SWEEP=tetrapod CURVES_AR="$tetrapod_ar" CURVES_SEEDS=1,2 bench
+    # A third seed where the curve turns (near-spheres).
+    CURVES_SWEEP=tetrapod CURVES_AR=1.1,1.5,2 CURVES_SEEDS=1,2,3 bench
+    ;;
+star) CURVES_SWEEP=star CURVES_AR="$star_ar" CURVES_SEEDS=1,2,3 bench ;;
 fidelity)
-    # Every preset at the body count of the fast preset's bed (283 tetrapods, 100 mm): paper
-    # at its own 350 mm bed would take about half an hour here.
+    # The study tetrapod poured at every preset: at the body count of the fast preset's bed
+    # (283, 100 mm), then each at its own bed (283, 566, 991 bodies; paper ~10 min a seed).
     CURVES_SWEEP=fidelity CURVES_CASES=pour-tetrapod-4.5 CURVES_COUNT=283 CURVES_SEEDS=1,2 bench
+    CURVES_SWEEP=fidelity CURVES_CASES=pour-tetrapod-4.5 CURVES_SEEDS=1,2 bench
     ;;
 report) CURVES_SWEEP=report bench ;;
 all)

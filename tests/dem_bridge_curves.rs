@@ -54,7 +54,7 @@ fn pour_porosity(profile: &Path, ar: f64, seed: u64) -> (f64, f64) {
 #[test]
 fn long_armed_tetrapods_pour_looser_than_near_spheres() {
     // Measured with this set-up (seeds 1, 2): AR 1.1 (Ψ 0.99) ε 0.535, 0.610; AR 5 (Ψ 0.51)
-    // ε 0.800, 0.793. The full-size fast pours of the sweep give 0.42 and 0.74 (whole bed,
+    // ε 0.800, 0.793. The full-size fast pours of the sweep give 0.433 and 0.757 (whole bed,
     // docs/dem_bridge.md). A margin of 0.10 leaves room for the seed-to-seed scatter of such
     // a small, wall-dominated bed (±0.04) while still failing if the trend is lost.
     let dir = tempfile::tempdir().unwrap();

@@ -18,9 +18,9 @@ use std::path::PathBuf;
 /// tcol/20, settling for 2·sqrt(2h/g) from a lattice 1 dp apart; `fast` a 100 mm bed or 4 L × 1 D
 /// with the DEM's `fast` preset, settling for 1.5·sqrt(2h/g) from a lattice 0.5 dp apart (the
 /// fall from the lattice takes sqrt(2h/g); SPEC's factor 3 is generous). The cylinder is
-/// never narrower than 8 volume-equivalent diameters
-/// ([`MIN_COMPRESS_DIAMETER_DEQ`]), so that near-spherical bodies still have a few across. The measured trade
-/// (wall time, deviation of porosity and k from `paper`) is in docs/dem_bridge.md.
+/// never narrower than 8 volume-equivalent diameters ([`MIN_COMPRESS_DIAMETER_DEQ`]), so that
+/// near-spherical bodies still have a few across. The measured trade (wall time, deviation of
+/// porosity and k from `paper`) is in docs/dem_bridge.md.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct BridgePreset {
     pub fidelity: dem::Fidelity,
