@@ -24,9 +24,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Pairs per parallel work item (fixed: reductions must not depend on the thread count).
-const PAIR_CHUNK: usize = 1024;
+/// Small enough that 2 threads get ~40 items on a 2,500-sphere bed (1,024 gave 10 and a 1.7×
+/// speed-up; 256 gives 1.9×, docs/dem.md).
+const PAIR_CHUNK: usize = 256;
 /// Bodies per parallel work item.
-const BODY_CHUNK: usize = 256;
+const BODY_CHUNK: usize = 64;
 /// Most walls a scene may have.
 pub const MAX_WALLS: usize = 4;
 
