@@ -104,20 +104,7 @@ pub mod slicer {
         Mesh::from_soup(&triangles)
     }
 
-    const CUBE_FACES: [[u32; 3]; 12] = [
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
+    const CUBE_FACES: [[u32; 3]; 12] = aggfab::geometry::mesh::CUBOID_TRIANGLES;
 
     fn cube(data: &[u8]) -> Mesh {
         let byte = |i: usize| data.get(i).copied().unwrap_or(0);

@@ -249,3 +249,34 @@ fn invalid_scenes_exit_2_naming_file_and_key_before_any_output() {
         assert!(!out.exists(), "{text}: an output directory was made");
     }
 }
+
+#[test]
+fn a_stage_computed_from_cached_inputs_equals_one_computed_from_fresh_inputs() {
+    // The cache must not change results: the thermal stage reads the slice stats back from
+    // JSON when the slice is reused, and has to get the very same bits (found by the kill test:
+    // serde_json's default float parser can be 1 ulp off; the crate enables float_roundtrip).
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        "goals = [\"thermal\"]\n[part]\nshape = \"tetrapod\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    run(&scene, &out);
+    let cache = out.join(".aggfab-cache");
+    let thermal = std::fs::read_dir(&cache)
+        .unwrap()
+        .flatten()
+        .find(|e| e.file_name().to_string_lossy().starts_with("thermal-"))
+        .unwrap()
+        .path();
+    let fresh = std::fs::read(thermal.join("result.json")).unwrap();
+    std::fs::remove_dir_all(&thermal).unwrap();
+    let v = run(&scene, &out);
+    assert_eq!(names(&v, "stages_run"), ["thermal"]);
+    assert!(
+        std::fs::read(thermal.join("result.json")).unwrap() == fresh,
+        "thermal from the cached slice differs"
+    );
+}

@@ -32,33 +32,7 @@ use aggfab::thermal::{FurnaceProgram, PartGeometry, ThermalMaterial};
 // ------------------------------------------------------------------------------------------
 
 fn boxed(x: f64, y: f64, z: f64) -> Mesh {
-    let vertices = (0..8)
-        .map(|k| {
-            [
-                x * (k & 1) as f64,
-                y * ((k >> 1) & 1) as f64,
-                z * ((k >> 2) & 1) as f64,
-            ]
-        })
-        .collect();
-    let triangles = vec![
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
-    Mesh {
-        vertices,
-        triangles,
-    }
+    Mesh::cuboid([0.0; 3], [x, y, z])
 }
 
 fn slice_settings(layer_mm: f64, infill: f64) -> aggfab::Result<SliceSettings> {

@@ -230,3 +230,24 @@ fn a_reader_that_closes_the_pipe_early_is_not_a_panic() {
         assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn the_same_request_gives_the_same_bits_in_every_process() {
+    // Each process seeds its hash maps at random; no metric may depend on that. The hull's
+    // edge sum once did: its last bits differed in 12 of 300 processes, so cached and fresh
+    // pipeline stages could differ; 60 runs catch that with ~90 % probability.
+    let outputs: Vec<Vec<u8>> = (0..60)
+        .map(|_| {
+            let o = std::process::Command::new(env!("CARGO_BIN_EXE_aggfab"))
+                .args(["shape", "tetrapod", "--resolution", "coarse", "--json"])
+                .output()
+                .unwrap();
+            assert!(o.status.success());
+            o.stdout
+        })
+        .collect();
+    assert!(
+        outputs.windows(2).all(|w| w[0] == w[1]),
+        "shape --json differs between runs"
+    );
+}

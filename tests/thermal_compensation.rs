@@ -12,34 +12,7 @@ use aggfab::thermal::sintering::{self, Fidelity};
 
 /// A 10 × 20 × 30 mm box as 12 outward triangles, offset from the origin.
 fn cuboid() -> Mesh {
-    let (a, b, c) = (10.0, 20.0, 30.0);
-    let v: Vec<[f64; 3]> = (0..8)
-        .map(|k| {
-            [
-                5.0 + a * (k & 1) as f64,
-                -3.0 + b * ((k >> 1) & 1) as f64,
-                c * ((k >> 2) & 1) as f64,
-            ]
-        })
-        .collect();
-    let t = vec![
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
-    Mesh {
-        vertices: v,
-        triangles: t,
-    }
+    Mesh::cuboid([5.0, -3.0, 0.0], [10.0, 20.0, 30.0])
 }
 
 fn extents(m: &Mesh) -> [f64; 3] {

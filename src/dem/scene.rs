@@ -717,7 +717,9 @@ pub fn time_step(cfg: &SceneConfig, spec: &BodySpec) -> Result<TimeStep> {
     })
 }
 
-fn rng_for(seed: u64, stream: u64) -> rand_pcg::Pcg64Mcg {
+/// The random stream `stream` of a run seeded `seed` (also used by the LAMMPS deck writer, so
+/// that its insertions are the same as aggfab's).
+pub(crate) fn rng_for(seed: u64, stream: u64) -> rand_pcg::Pcg64Mcg {
     // SplitMix64 of (seed, stream): independent, reproducible streams per batch.
     let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -725,11 +727,13 @@ fn rng_for(seed: u64, stream: u64) -> rand_pcg::Pcg64Mcg {
     rand_pcg::Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
 }
 
-fn uniform(rng: &mut rand_pcg::Pcg64Mcg) -> f64 {
+/// A uniform draw in [0, 1) with 53 random bits.
+pub(crate) fn uniform(rng: &mut rand_pcg::Pcg64Mcg) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
-fn pick_template(spec: &BodySpec, u: f64) -> usize {
+/// The template a uniform draw `u` picks, by the spec's weights.
+pub(crate) fn pick_template(spec: &BodySpec, u: f64) -> usize {
     let total: f64 = spec.weights.iter().sum();
     let mut acc = 0.0;
     for (i, w) in spec.weights.iter().enumerate() {

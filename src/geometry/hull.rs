@@ -11,7 +11,7 @@
 
 use super::{Capsule, Vec3};
 use parry3d_f64::math::Vector3 as PVec;
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
 /// Volume of the convex hull of the union of `capsules`, mm³.
@@ -83,7 +83,9 @@ pub fn steiner_volume(points: &[Vec3], r: f64) -> f64 {
     let mut volume = 0.0;
     let mut area = 0.0;
     let mut normals = Vec::with_capacity(tris.len());
-    let mut edges: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
+    // Ordered, so the sum over edges below is the same in every run (a HashMap's random
+    // iteration order changed the last bits of the hull volume between runs).
+    let mut edges: BTreeMap<(u32, u32), Vec<usize>> = BTreeMap::new();
     for (t, tri) in tris.iter().enumerate() {
         let (a, b, c) = (v[tri[0] as usize], v[tri[1] as usize], v[tri[2] as usize]);
         let cr = (b - a).cross(&(c - a));

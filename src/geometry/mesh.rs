@@ -38,7 +38,36 @@ impl Topology {
     }
 }
 
+/// The 12 outward triangles of a box whose 8 corners are numbered by bits (x = bit 0,
+/// y = bit 1, z = bit 2).
+pub const CUBOID_TRIANGLES: [[u32; 3]; 12] = [
+    [0, 2, 1],
+    [1, 2, 3],
+    [4, 5, 6],
+    [5, 7, 6],
+    [0, 1, 4],
+    [1, 5, 4],
+    [2, 6, 3],
+    [3, 6, 7],
+    [0, 4, 2],
+    [2, 4, 6],
+    [1, 3, 5],
+    [3, 7, 5],
+];
+
 impl Mesh {
+    /// An axis-aligned box from `min_mm` with sides `size_mm`, as 12 outward triangles: the
+    /// calibration cuboids of SPEC §2–§3 and the fixtures of tests and benchmarks.
+    pub fn cuboid(min_mm: [f64; 3], size_mm: [f64; 3]) -> Mesh {
+        let vertices = (0..8)
+            .map(|k| [0, 1, 2].map(|axis| min_mm[axis] + size_mm[axis] * ((k >> axis) & 1) as f64))
+            .collect();
+        Mesh {
+            vertices,
+            triangles: CUBOID_TRIANGLES.to_vec(),
+        }
+    }
+
     pub fn vertex(&self, i: u32) -> Vec3 {
         Vec3::from(self.vertices[i as usize])
     }
@@ -166,27 +195,7 @@ mod tests {
 
     /// A unit cube as 12 outward triangles.
     pub fn cube() -> Mesh {
-        let v: Vec<[f64; 3]> = (0..8)
-            .map(|k| [(k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64])
-            .collect();
-        let t = vec![
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
-        Mesh {
-            vertices: v,
-            triangles: t,
-        }
+        Mesh::cuboid([0.0; 3], [1.0; 3])
     }
 
     #[test]

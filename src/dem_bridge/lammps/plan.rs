@@ -13,10 +13,11 @@
 //!   from aggfab's only when such a collision moved a body across a rejection boundary. The
 //!   batch times are aggfab's to the step.
 
+// The insertions draw from dem::scene's own random streams, so the deck's bodies are aggfab's.
 use crate::dem::scene::{BodySpec, SceneRun, time_step};
+use crate::dem::scene::{pick_template, rng_for, uniform};
 use crate::dem::{Fidelity, Quat, SceneConfig, SceneKind, Vec3};
 use crate::error::{Error, Result};
-use rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 /// One body as it enters the scene.
@@ -78,30 +79,6 @@ pub struct ScenePlan {
     pub bodies: Vec<Insertion>,
     pub batches: Vec<Batch>,
     pub protocol: Protocol,
-}
-
-fn rng_for(seed: u64, stream: u64) -> rand_pcg::Pcg64Mcg {
-    // The stream derivation of dem::scene (SplitMix64 of seed and stream).
-    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    rand_pcg::Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
-}
-
-fn uniform(rng: &mut rand_pcg::Pcg64Mcg) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
-
-fn pick_template(spec: &BodySpec, u: f64) -> usize {
-    let total: f64 = spec.weights.iter().sum();
-    let mut acc = 0.0;
-    for (i, w) in spec.weights.iter().enumerate() {
-        acc += w / total;
-        if u < acc {
-            return i;
-        }
-    }
-    spec.weights.len() - 1
 }
 
 /// The first step (counted as the DEM counts time, accumulating `dt`) from step `from` at
