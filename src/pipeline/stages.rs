@@ -670,8 +670,33 @@ fn pack_stage(runner: &mut Runner<'_>, sinter: &Cached<SinterResult>) -> Result<
         req.threads,
         req.strength.sintered_density_kg_per_m3,
     );
+    let show = runner.opts.progress;
     let done = runner.stage(StageId::Pack, &key, |dir| {
-        let packed = pack(&req, None)?;
+        // The packing is nearly all of a run's time: a bar under the stage line while it runs.
+        let packed = if show {
+            eprintln!();
+            let bar = indicatif::ProgressBar::new(1000);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("  {elapsed_precise} [{bar:30}] {msg}")
+                    .map_err(|e| Error::Internal(format!("progress template: {e}")))?
+                    .progress_chars("=> "),
+            );
+            let b2 = bar.clone();
+            let mut progress = move |p: &crate::dem::scene::Progress| {
+                let total = p.total_s.max(p.simulated_s).max(1e-9);
+                b2.set_length((total * 1000.0) as u64);
+                b2.set_position((p.simulated_s * 1000.0) as u64);
+                b2.set_message(format!(
+                    "{} t {:.3}/{:.2} s, {} bodies",
+                    p.phase, p.simulated_s, total, p.bodies
+                ));
+            };
+            let packed = pack(&req, Some(&mut progress));
+            bar.finish_and_clear();
+            packed?
+        } else {
+            pack(&req, None)?
+        };
         let json = serde_json::to_vec(&packed.packing)
             .map_err(|e| Error::Internal(format!("encoding the packing: {e}")))?;
         crate::output::write_bytes_atomic(&dir.join(PACKING_JSON), &[], &json)?;
