@@ -1,6 +1,6 @@
 //! `aggfab pack`: pour or compress a packing of aggregates with the DEM (SPEC §4).
 
-use aggfab::dem::scene::{self, BodySpec, Progress, RunOptions, SceneConfig, SceneKind};
+use aggfab::dem::scene::{self, BodySpec, RunOptions, SceneConfig, SceneKind};
 use aggfab::dem::{BodyTemplate, Fidelity, Integrator, Packing};
 use aggfab::geometry::{self, Resolution, ShapeKind, ShapeRequest};
 use aggfab::{Error, Result};
@@ -124,31 +124,8 @@ pub fn run(args: PackArgs) -> Result<()> {
         .collect();
     inputs.dedup();
     let show = !args.json && std::io::stderr().is_terminal();
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(1000),
-        if show {
-            indicatif::ProgressDrawTarget::stderr()
-        } else {
-            indicatif::ProgressDrawTarget::hidden()
-        },
-    );
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} {elapsed_precise} [{bar:30}] {msg} ETA {eta}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    let bar2 = bar.clone();
-    let mut progress = move |p: &Progress| {
-        let total = p.total_s.max(p.simulated_s).max(1e-9);
-        bar2.set_length((total * 1000.0) as u64);
-        bar2.set_position((p.simulated_s * 1000.0) as u64);
-        bar2.set_message(format!(
-            "{} t {:.3}/{:.2} s, {} bodies, {:.0} steps/s",
-            p.phase, p.simulated_s, total, p.bodies, p.steps_per_s
-        ));
-    };
+    let bar = aggfab::dem::progress::DemBar::new(show);
+    let mut progress = bar.callback();
     for out in args.output.iter().chain(args.checkpoint.iter()) {
         aggfab::output::refuse_input_overwrite(
             out,
@@ -224,7 +201,7 @@ pub fn run(args: PackArgs) -> Result<()> {
             )
         }
     };
-    bar.finish_and_clear();
+    bar.finish();
     if let Some(out) = &args.output {
         write_packing(out, &packing, &inputs)?;
     }

@@ -290,33 +290,10 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         return super::lammps::write(dir, &args, &req);
     }
     let show = !args.json && std::io::stderr().is_terminal();
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(1000),
-        if show {
-            indicatif::ProgressDrawTarget::stderr()
-        } else {
-            indicatif::ProgressDrawTarget::hidden()
-        },
-    );
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} {elapsed_precise} [{bar:30}] {msg} ETA {eta}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    let b2 = bar.clone();
-    let mut progress = move |p: &aggfab::dem::scene::Progress| {
-        let total = p.total_s.max(p.simulated_s).max(1e-9);
-        b2.set_length((total * 1000.0) as u64);
-        b2.set_position((p.simulated_s * 1000.0) as u64);
-        b2.set_message(format!(
-            "{} t {:.3}/{:.2} s, {} bodies, {:.0} steps/s",
-            p.phase, p.simulated_s, total, p.bodies, p.steps_per_s
-        ));
-    };
+    let bar = aggfab::dem::progress::DemBar::new(show);
+    let mut progress = bar.callback();
     let v = validate(&req, if show { Some(&mut progress) } else { None })?;
-    bar.finish_and_clear();
+    bar.finish();
     report(&args, &v, None)
 }
 

@@ -21,6 +21,7 @@ pub mod checkpoint;
 pub mod law;
 pub mod neighbor;
 pub mod packing;
+pub mod progress;
 pub mod rotation;
 pub mod scene;
 pub mod segment;

@@ -675,24 +675,10 @@ fn pack_stage(runner: &mut Runner<'_>, sinter: &Cached<SinterResult>) -> Result<
         // The packing is nearly all of a run's time: a bar under the stage line while it runs.
         let packed = if show {
             eprintln!();
-            let bar = indicatif::ProgressBar::new(1000);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template("  {elapsed_precise} [{bar:30}] {msg}")
-                    .map_err(|e| Error::Internal(format!("progress template: {e}")))?
-                    .progress_chars("=> "),
-            );
-            let b2 = bar.clone();
-            let mut progress = move |p: &crate::dem::scene::Progress| {
-                let total = p.total_s.max(p.simulated_s).max(1e-9);
-                b2.set_length((total * 1000.0) as u64);
-                b2.set_position((p.simulated_s * 1000.0) as u64);
-                b2.set_message(format!(
-                    "{} t {:.3}/{:.2} s, {} bodies",
-                    p.phase, p.simulated_s, total, p.bodies
-                ));
-            };
+            let bar = crate::dem::progress::DemBar::new(true);
+            let mut progress = bar.callback();
             let packed = pack(&req, Some(&mut progress));
-            bar.finish_and_clear();
+            bar.finish();
             packed?
         } else {
             pack(&req, None)?
