@@ -745,6 +745,117 @@ pub(crate) fn pick_template(spec: &BodySpec, u: f64) -> usize {
     spec.weights.len() - 1
 }
 
+/// One body of a pour batch, as drawn: template, size factor, place, orientation, velocity.
+pub(crate) struct PourDraw {
+    pub template: usize,
+    pub scale: f64,
+    pub position_m: Vec3,
+    pub orientation: Quat,
+    pub velocity_m_per_s: Vec3,
+}
+
+/// The `n` bodies of pour batch `batch` (SPEC §4: a square grid at the insertion height when it
+/// fits, else random non-overlapping places in a slab above it), clear of the bodies already
+/// in the container (`existing_m`, centres). `first_body` only names the body in the error.
+/// The DEM run and the LAMMPS deck writer both insert through this, so they draw the same
+/// bodies from the same seed.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn pour_batch(
+    cfg: &SceneConfig,
+    spec: &BodySpec,
+    seed: u64,
+    batch: u64,
+    first_body: usize,
+    n: usize,
+    container_radius_m: f64,
+    existing_m: &[Vec3],
+) -> Result<Vec<PourDraw>> {
+    let p = cfg.pour.as_ref().expect("pour scene");
+    let poly = cfg.particles.polydispersity;
+    let g = p.batch_grid as usize;
+    let mut rng = rng_for(seed, batch);
+    let rb = spec
+        .templates
+        .iter()
+        .map(|t| t.bounding_radius_m)
+        .fold(0.0, f64::max)
+        * (1.0 + poly);
+    let rc = container_radius_m;
+    let z0 = p.insertion_height_mm * 1e-3;
+    let gap = 0.05 * rb;
+    let s = 2.0 * rb + gap;
+    let half = 0.5 * (g as f64 - 1.0);
+    let fits = half * s * std::f64::consts::SQRT_2 + rb <= rc - gap;
+    let top = cfg.container.height_mm.unwrap_or(f64::INFINITY) * 1e-3;
+    let existing: Vec<&Vec3> = existing_m.iter().filter(|x| x.z > z0 - 4.0 * rb).collect();
+    let lim = (2.0 * rb + gap) * (2.0 * rb + gap);
+    let free = |c: &Vec3, placed: &[Vec3]| {
+        placed
+            .iter()
+            .chain(existing.iter().copied())
+            .all(|q| (c - q).norm_squared() >= lim)
+    };
+    let mut placed: Vec<Vec3> = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut site = None;
+        if fits {
+            let (i, j) = (k % g, k / g);
+            let c = Vec3::new((i as f64 - half) * s, (j as f64 - half) * s, z0);
+            if free(&c, &placed) {
+                site = Some(c);
+            }
+        }
+        let mut slab = 4.0 * rb;
+        let mut tries = 0;
+        while site.is_none() {
+            let rr = (rc - rb - gap) * uniform(&mut rng).sqrt();
+            let th = std::f64::consts::TAU * uniform(&mut rng);
+            let c = Vec3::new(rr * th.cos(), rr * th.sin(), z0 + slab * uniform(&mut rng));
+            if free(&c, &placed) {
+                site = Some(c);
+            }
+            tries += 1;
+            if tries % 500 == 0 {
+                slab += 2.0 * rb;
+            }
+            if z0 + slab > top + 20.0 * rb {
+                return Err(Error::input(
+                    "[pour]",
+                    format!(
+                        "no free place for body {} near the insertion height {:.0} mm: the container is full",
+                        first_body + k,
+                        z0 * 1e3
+                    ),
+                    "lower --count, widen the container or raise insertion_height_mm",
+                ));
+            }
+        }
+        placed.push(site.expect("placed"));
+    }
+    let vmax = p.horizontal_speed_max_m_per_s;
+    Ok(placed
+        .into_iter()
+        .map(|x| {
+            let template = pick_template(spec, uniform(&mut rng));
+            let scale = 1.0 + poly * (2.0 * uniform(&mut rng) - 1.0);
+            let orientation =
+                Quat::uniform(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
+            let velocity_m_per_s = Vec3::new(
+                vmax * (2.0 * uniform(&mut rng) - 1.0),
+                vmax * (2.0 * uniform(&mut rng) - 1.0),
+                0.0,
+            );
+            PourDraw {
+                template,
+                scale,
+                position_m: x,
+                orientation,
+                velocity_m_per_s,
+            }
+        })
+        .collect())
+}
+
 /// A scene being run.
 pub struct SceneRun {
     pub cfg: SceneConfig,
@@ -889,93 +1000,38 @@ impl SceneRun {
         })
     }
 
-    fn bounding_radius(&self) -> f64 {
-        self.spec
-            .templates
-            .iter()
-            .map(|t| t.bounding_radius_m)
-            .fold(0.0, f64::max)
-            * (1.0 + self.cfg.particles.polydispersity)
-    }
-
-    /// Inserts the next pour batch (SPEC §4: a 3 × 3 grid when it fits, else random
-    /// non-overlapping places in a slab above the insertion height).
+    /// Inserts the next pour batch ([`pour_batch`]).
     fn insert_batch(&mut self) -> Result<()> {
-        let p = self.cfg.pour.clone().expect("pour scene");
-        let g = p.batch_grid as usize;
-        let n = (g * g).min(self.spec.count - self.state.inserted);
-        let mut rng = rng_for(self.state.seed, self.state.batch);
-        let rb = self.bounding_radius();
-        let rc = self.state.container_radius_m;
-        let z0 = p.insertion_height_mm * 1e-3;
-        let gap = 0.05 * rb;
-        let s = 2.0 * rb + gap;
-        let half = 0.5 * (g as f64 - 1.0);
-        let fits = half * s * std::f64::consts::SQRT_2 + rb <= rc - gap;
-        let mut placed: Vec<Vec3> = Vec::with_capacity(n);
+        let n = (self.cfg.pour.as_ref().expect("pour scene").batch_grid as usize)
+            .pow(2)
+            .min(self.spec.count - self.state.inserted);
         let existing: Vec<Vec3> = (0..self.sim.n_bodies())
             .map(|i| self.sim.position(i))
-            .filter(|x| x.z > z0 - 4.0 * rb)
             .collect();
-        let free = |p: &Vec3, placed: &[Vec3]| {
-            let lim = (2.0 * rb + gap) * (2.0 * rb + gap);
-            placed
-                .iter()
-                .chain(existing.iter())
-                .all(|q| (p - q).norm_squared() >= lim)
-        };
-        for k in 0..n {
-            let mut site = None;
-            if fits {
-                let (i, j) = (k % g, k / g);
-                let c = Vec3::new((i as f64 - half) * s, (j as f64 - half) * s, z0);
-                if free(&c, &placed) {
-                    site = Some(c);
-                }
-            }
-            let mut slab = 4.0 * rb;
-            let mut tries = 0;
-            while site.is_none() {
-                let rr = (rc - rb - gap) * uniform(&mut rng).sqrt();
-                let th = std::f64::consts::TAU * uniform(&mut rng);
-                let c = Vec3::new(rr * th.cos(), rr * th.sin(), z0 + slab * uniform(&mut rng));
-                if free(&c, &placed) {
-                    site = Some(c);
-                }
-                tries += 1;
-                if tries % 500 == 0 {
-                    slab += 2.0 * rb;
-                }
-                let top = self.cfg.container.height_mm.unwrap_or(f64::INFINITY) * 1e-3;
-                if z0 + slab > top + 20.0 * rb {
-                    return Err(Error::input(
-                        "[pour]",
-                        format!(
-                            "no free place for body {} near the insertion height {:.0} mm: the container is full",
-                            self.state.inserted + k,
-                            z0 * 1e3
-                        ),
-                        "lower --count, widen the container or raise insertion_height_mm",
-                    ));
-                }
-            }
-            placed.push(site.expect("placed"));
-        }
-        let vmax = p.horizontal_speed_max_m_per_s;
-        for x in placed {
-            let t = pick_template(&self.spec, uniform(&mut rng));
-            let scale = 1.0 + self.cfg.particles.polydispersity * (2.0 * uniform(&mut rng) - 1.0);
-            let q = Quat::uniform(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
-            let v = Vec3::new(
-                vmax * (2.0 * uniform(&mut rng) - 1.0),
-                vmax * (2.0 * uniform(&mut rng) - 1.0),
-                0.0,
-            );
-            self.sim.add_body(t, scale, x, q, v, Vec3::zeros())?;
+        let draws = pour_batch(
+            &self.cfg,
+            &self.spec,
+            self.state.seed,
+            self.state.batch,
+            self.state.inserted,
+            n,
+            self.state.container_radius_m,
+            &existing,
+        )?;
+        for d in draws {
+            self.sim.add_body(
+                d.template,
+                d.scale,
+                d.position_m,
+                d.orientation,
+                d.velocity_m_per_s,
+                Vec3::zeros(),
+            )?;
         }
         self.state.inserted += n;
         self.state.batch += 1;
-        self.state.next_batch_s = self.state.batch as f64 * p.batch_interval_s;
+        self.state.next_batch_s =
+            self.state.batch as f64 * self.cfg.pour.as_ref().expect("pour scene").batch_interval_s;
         Ok(())
     }
 

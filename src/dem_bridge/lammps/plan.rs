@@ -13,9 +13,9 @@
 //!   from aggfab's only when such a collision moved a body across a rejection boundary. The
 //!   batch times are aggfab's to the step.
 
-// The insertions draw from dem::scene's own random streams, so the deck's bodies are aggfab's.
+// The insertions are dem::scene's own (its batch draws and random streams), so the deck's bodies are aggfab's.
 use crate::dem::scene::{BodySpec, SceneRun, time_step};
-use crate::dem::scene::{pick_template, rng_for, uniform};
+use crate::dem::scene::{pick_template, pour_batch, rng_for, uniform};
 use crate::dem::{Fidelity, Quat, SceneConfig, SceneKind, Vec3};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -109,23 +109,11 @@ pub fn plan_scene(
         None => time_step(cfg, spec)?.dt_s,
     };
     let poly = cfg.particles.polydispersity;
-    let rb = spec
-        .templates
-        .iter()
-        .map(|t| t.bounding_radius_m)
-        .fold(0.0, f64::max)
-        * (1.0 + poly);
     let g = cfg.time.gravity_m_per_s2;
     match cfg.kind() {
         SceneKind::Pour => {
             let p = cfg.pour.clone().expect("validated pour scene");
             let grid = p.batch_grid as usize;
-            let z0 = p.insertion_height_mm * 1e-3;
-            let gap = 0.05 * rb;
-            let s = 2.0 * rb + gap;
-            let half = 0.5 * (grid as f64 - 1.0);
-            let fits = half * s * std::f64::consts::SQRT_2 + rb <= rc - gap;
-            let top = cfg.container.height_mm.unwrap_or(f64::INFINITY) * 1e-3;
             let mut bodies: Vec<Insertion> = Vec::with_capacity(spec.count);
             let mut batches = Vec::new();
             let (mut step, mut t) = (0u64, 0.0f64);
@@ -134,80 +122,24 @@ pub fn plan_scene(
                 let next = b as f64 * p.batch_interval_s;
                 (step, t) = step_when(step, t, dt, |t| t >= next - 1e-12);
                 let n = (grid * grid).min(spec.count - bodies.len());
-                let mut rng = rng_for(seed, b);
-                // Bodies near the insertion height, where free fall has taken them.
+                // Bodies where free fall has taken them since their insertion.
                 let existing: Vec<Vec3> = bodies
                     .iter()
                     .map(|e| {
                         let h = t - e.time_s;
                         e.position_m + e.velocity_m_per_s * h - Vec3::new(0.0, 0.0, 0.5 * g * h * h)
                     })
-                    .filter(|x| x.z > z0 - 4.0 * rb)
                     .collect();
-                let lim = (2.0 * rb + gap) * (2.0 * rb + gap);
-                let free = |c: &Vec3, placed: &[Vec3]| {
-                    placed
-                        .iter()
-                        .chain(existing.iter())
-                        .all(|q| (c - q).norm_squared() >= lim)
-                };
-                let mut placed: Vec<Vec3> = Vec::with_capacity(n);
-                for k in 0..n {
-                    let mut site = None;
-                    if fits {
-                        let (i, j) = (k % grid, k / grid);
-                        let c = Vec3::new((i as f64 - half) * s, (j as f64 - half) * s, z0);
-                        if free(&c, &placed) {
-                            site = Some(c);
-                        }
-                    }
-                    let mut slab = 4.0 * rb;
-                    let mut tries = 0;
-                    while site.is_none() {
-                        let rr = (rc - rb - gap) * uniform(&mut rng).sqrt();
-                        let th = std::f64::consts::TAU * uniform(&mut rng);
-                        let c =
-                            Vec3::new(rr * th.cos(), rr * th.sin(), z0 + slab * uniform(&mut rng));
-                        if free(&c, &placed) {
-                            site = Some(c);
-                        }
-                        tries += 1;
-                        if tries % 500 == 0 {
-                            slab += 2.0 * rb;
-                        }
-                        if z0 + slab > top + 20.0 * rb {
-                            return Err(Error::input(
-                                "[pour]",
-                                format!(
-                                    "no free place for body {} near the insertion height {:.0} mm: the container is full",
-                                    bodies.len() + k,
-                                    z0 * 1e3
-                                ),
-                                "lower --count, widen the container or raise insertion_height_mm",
-                            ));
-                        }
-                    }
-                    placed.push(site.expect("placed"));
-                }
                 let first = bodies.len();
-                let vmax = p.horizontal_speed_max_m_per_s;
-                for x in placed {
-                    let tpl = pick_template(spec, uniform(&mut rng));
-                    let scale = 1.0 + poly * (2.0 * uniform(&mut rng) - 1.0);
-                    let q = Quat::uniform(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
-                    let v = Vec3::new(
-                        vmax * (2.0 * uniform(&mut rng) - 1.0),
-                        vmax * (2.0 * uniform(&mut rng) - 1.0),
-                        0.0,
-                    );
+                for d in pour_batch(cfg, spec, seed, b, first, n, rc, &existing)? {
                     bodies.push(Insertion {
                         step,
                         time_s: t,
-                        template: tpl as u32,
-                        scale,
-                        position_m: x,
-                        orientation: orientation_of(spec, tpl, q),
-                        velocity_m_per_s: v,
+                        template: d.template as u32,
+                        scale: d.scale,
+                        position_m: d.position_m,
+                        orientation: orientation_of(spec, d.template, d.orientation),
+                        velocity_m_per_s: d.velocity_m_per_s,
                     });
                 }
                 batches.push(Batch {
