@@ -1,9 +1,9 @@
 //! `aggfab compensate`: pre-scale an STL so that the sintered part comes out at nominal size.
 
 use super::thermal::{load_material, load_program, part_from_args};
+use aggfab::Result;
 use aggfab::geometry::stl::{StlFormat, write_stl_file};
 use aggfab::thermal::{self, DebindSettings, Fidelity, Request};
-use aggfab::{Error, Result};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -32,7 +32,7 @@ pub struct CompensateArgs {
     #[arg(long, value_name = "X,Y,Z", default_value = "0,0,1")]
     pub pd: String,
     /// Shrinkage model: empirical (calibration table) or kinetic (follows --program)
-    #[arg(long, default_value = "empirical", value_parser = parse_fidelity)]
+    #[arg(long, default_value = "empirical", value_parser = super::parse_arg::<Fidelity>)]
     pub fidelity: Fidelity,
     /// Furnace program (kinetic fidelity; default: the study's)
     #[arg(long, value_name = "FILE")]
@@ -43,10 +43,6 @@ pub struct CompensateArgs {
     /// Print one JSON object
     #[arg(long)]
     pub json: bool,
-}
-
-fn parse_fidelity(s: &str) -> std::result::Result<Fidelity, String> {
-    s.parse().map_err(|e: Error| e.to_string())
 }
 
 #[derive(Serialize)]

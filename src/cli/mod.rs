@@ -21,6 +21,14 @@ pub mod validate;
 use aggfab::Result;
 use serde::Serialize;
 
+/// clap value parser for any aggfab type parsed by `FromStr` with aggfab's error (shape kinds,
+/// scenes, fidelities, resolutions, integrators): the error's own text becomes clap's message.
+pub fn parse_arg<T: std::str::FromStr<Err = aggfab::Error>>(
+    s: &str,
+) -> std::result::Result<T, String> {
+    s.parse().map_err(|e: aggfab::Error| e.to_string())
+}
+
 /// Prints one JSON object on stdout. A closed pipe (`aggfab ... --json | head`) is not an
 /// error: the reader has what it wanted.
 pub fn print_json<T: Serialize>(value: &T) -> Result<()> {

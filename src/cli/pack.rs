@@ -20,7 +20,7 @@ aggfab pack --resume run.ckpt --json"
 )]
 pub struct PackArgs {
     /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom
-    #[arg(long, value_parser = parse_kind, required_unless_present = "resume", conflicts_with = "resume")]
+    #[arg(long, value_parser = super::parse_arg::<ShapeKind>, required_unless_present = "resume", conflicts_with = "resume")]
     pub shape: Option<ShapeKind>,
     /// Capsule aspect ratio L/dp (L including both caps)
     #[arg(long)]
@@ -38,16 +38,16 @@ pub struct PackArgs {
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     pub count: Option<usize>,
     /// pour (SPEC §4 porosity study) or compress (stress study)
-    #[arg(long, default_value = "pour", value_parser = parse_scene)]
+    #[arg(long, default_value = "pour", value_parser = super::parse_arg::<SceneKind>)]
     pub scene: SceneKind,
     /// Scene profile (TOML) merged over the built-in one of its kind
     #[arg(long)]
     pub profile: Option<PathBuf>,
     /// fast, standard or paper (= the profile as written; SPEC values)
-    #[arg(long, default_value = "paper", value_parser = parse_fidelity)]
+    #[arg(long, default_value = "paper", value_parser = super::parse_arg::<Fidelity>)]
     pub fidelity: Fidelity,
     /// verlet or ab3 (overrides the profile)
-    #[arg(long, value_parser = parse_integrator)]
+    #[arg(long, value_parser = super::parse_arg::<Integrator>)]
     pub integrator: Option<Integrator>,
     /// Time step, s (overrides the profile)
     #[arg(long = "dt", value_name = "S")]
@@ -76,19 +76,6 @@ pub struct PackArgs {
     /// Print one JSON object with the run's figures
     #[arg(long)]
     pub json: bool,
-}
-
-fn parse_kind(s: &str) -> std::result::Result<ShapeKind, String> {
-    s.parse().map_err(|e: Error| e.to_string())
-}
-fn parse_scene(s: &str) -> std::result::Result<SceneKind, String> {
-    s.parse().map_err(|e: Error| e.to_string())
-}
-fn parse_fidelity(s: &str) -> std::result::Result<Fidelity, String> {
-    s.parse().map_err(|e: Error| e.to_string())
-}
-fn parse_integrator(s: &str) -> std::result::Result<Integrator, String> {
-    s.parse().map_err(|e: Error| e.to_string())
 }
 
 #[derive(Serialize)]

@@ -24,15 +24,11 @@ pub struct RunArgs {
     #[arg(long, default_value = "aggfab-out")]
     pub out: PathBuf,
     /// fast | standard | paper: overrides the scene's fidelity
-    #[arg(long, value_parser = parse_fidelity)]
+    #[arg(long, value_parser = super::parse_arg::<Fidelity>)]
     pub fidelity: Option<Fidelity>,
     /// Recompute every stage, ignoring cached results
     #[arg(long)]
     pub force: bool,
-}
-
-fn parse_fidelity(s: &str) -> std::result::Result<Fidelity, String> {
-    s.parse().map_err(|e: aggfab::Error| e.to_string())
 }
 
 pub fn run(args: RunArgs) -> Result<()> {

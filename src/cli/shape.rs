@@ -16,7 +16,7 @@ aggfab shape custom --capsules my.json -o my.stl"
 )]
 pub struct ShapeArgs {
     /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom
-    #[arg(value_parser = parse_kind)]
+    #[arg(value_parser = super::parse_arg::<ShapeKind>)]
     pub kind: ShapeKind,
     /// Capsule aspect ratio L/dp, L including both caps (>= 1)
     #[arg(long)]
@@ -37,7 +37,7 @@ pub struct ShapeArgs {
     #[arg(long)]
     pub capsules: Option<PathBuf>,
     /// coarse, standard, fine, reference, or a facet size in mm
-    #[arg(long, default_value = "standard", value_parser = parse_resolution)]
+    #[arg(long, default_value = "standard", value_parser = super::parse_arg::<Resolution>)]
     pub resolution: Resolution,
     /// Write the watertight mesh as STL to this file
     #[arg(short = 'o', long = "output")]
@@ -48,14 +48,6 @@ pub struct ShapeArgs {
     /// Print one JSON object with the metrics
     #[arg(long)]
     pub json: bool,
-}
-
-fn parse_kind(s: &str) -> std::result::Result<ShapeKind, String> {
-    s.parse().map_err(|e: aggfab::Error| e.to_string())
-}
-
-fn parse_resolution(s: &str) -> std::result::Result<Resolution, String> {
-    s.parse().map_err(|e: aggfab::Error| e.to_string())
 }
 
 pub fn run(args: ShapeArgs) -> Result<()> {

@@ -44,7 +44,7 @@ pub struct ThermalArgs {
     #[arg(long = "powder-bed")]
     pub powder_bed: bool,
     /// Shrinkage model: empirical (calibration table, fast) or kinetic (follows the program)
-    #[arg(long, default_value = "kinetic", value_parser = parse_fidelity)]
+    #[arg(long, default_value = "kinetic", value_parser = super::parse_arg::<Fidelity>)]
     pub fidelity: Fidelity,
     /// Print one JSON object
     #[arg(long)]
@@ -58,10 +58,6 @@ pub struct ThermalArgs {
     /// Run the calibration fit on SPEC §3's facts instead of a simulation
     #[arg(long)]
     pub fit: bool,
-}
-
-fn parse_fidelity(s: &str) -> std::result::Result<Fidelity, String> {
-    s.parse().map_err(|e: Error| e.to_string())
 }
 
 /// The material from `--material` or the embedded study profile.

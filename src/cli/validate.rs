@@ -29,7 +29,7 @@ aggfab validate --shape tetrapod --ar 4.5 --volume 733 --scene pour --count 40 -
 aggfab validate --from-lammps deck/ --design-load-kpa 700 --json"
 )]
 pub struct ValidateArgs {
-    #[arg(long, value_parser = parse_kind)]
+    #[arg(long, value_parser = super::parse_arg::<ShapeKind>)]
     pub shape: Option<ShapeKind>,
     #[arg(long)]
     pub ar: Option<f64>,
@@ -60,7 +60,7 @@ pub struct ValidateArgs {
     /// Bodies (default: from the fidelity preset's bed size)
     #[arg(long)]
     pub count: Option<usize>,
-    #[arg(long, default_value = "compress", value_parser = parse_scene)]
+    #[arg(long, default_value = "compress", value_parser = super::parse_arg::<SceneKind>)]
     pub scene: SceneKind,
     /// DEM scene profile over the SPEC defaults
     #[arg(long)]
@@ -80,7 +80,7 @@ pub struct ValidateArgs {
     #[arg(long = "powder-bed")]
     pub powder_bed: bool,
     /// fast | standard | paper
-    #[arg(long, default_value = "standard", value_parser = parse_fidelity)]
+    #[arg(long, default_value = "standard", value_parser = super::parse_arg::<Fidelity>)]
     pub fidelity: Fidelity,
     #[arg(long)]
     pub threads: Option<usize>,
@@ -111,16 +111,6 @@ pub struct ValidateArgs {
         conflicts_with_all = ["shape", "sintered_from", "capsules", "count", "profile"]
     )]
     pub from_lammps: Option<PathBuf>,
-}
-
-fn parse_kind(s: &str) -> std::result::Result<ShapeKind, String> {
-    s.parse().map_err(|e: Error| e.to_string())
-}
-fn parse_scene(s: &str) -> std::result::Result<SceneKind, String> {
-    s.parse().map_err(|e: Error| e.to_string())
-}
-fn parse_fidelity(s: &str) -> std::result::Result<Fidelity, String> {
-    s.parse().map_err(|e: Error| e.to_string())
 }
 
 /// What `--sintered-from` may hold.
