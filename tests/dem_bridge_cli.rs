@@ -124,7 +124,6 @@ print(len(b.points), sum(len(x.data) for x in b.cells), sum(len(x.data) for x in
 fn the_verdict_scales_linearly_with_the_design_load() {
     // Quasi-static linear scaling (the verdict's stated assumption): stresses ∝ load, so the
     // safety factor ∝ 1/load, exactly, for the same packing (same seed, deterministic DEM).
-    let dir = tempfile::tempdir().unwrap();
     let tetra = |load: &str| {
         json_of(&aggfab(&[
             "validate",
@@ -155,7 +154,6 @@ fn the_verdict_scales_linearly_with_the_design_load() {
         sf(&b)
     );
     assert_eq!(a["porosity"], b["porosity"]);
-    drop(dir);
 }
 
 #[test]

@@ -425,20 +425,7 @@ mod tests {
 
     fn cube_soup() -> StlData {
         let v = |k: usize| [(k & 1) as f32, ((k >> 1) & 1) as f32, ((k >> 2) & 1) as f32];
-        let t = [
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
+        let t = crate::geometry::mesh::CUBOID_TRIANGLES.map(|f| f.map(|k| k as usize));
         StlData {
             format: StlFormat::Binary,
             triangles: t.iter().map(|t| t.map(v)).collect(),
