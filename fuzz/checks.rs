@@ -1,7 +1,7 @@
 //! The checks behind the fuzz targets, one module per target, each with `check(data)`: it takes
 //! the fuzzer's bytes, returns early on input that is refused (an error is a fine answer), and
 //! panics only on a finding. The targets in `fuzz_targets/` call these, and
-//! `tests/fuzz_regressions.rs` (which includes this file by path) replays every kept crasher and
+//! `tests/it/fuzz_regressions.rs` (which includes this file by path) replays every kept crasher and
 //! seed through them in the ordinary test suite, so a fixed finding stays fixed.
 //!
 //! Only `aggfab` and `serde_json` are used: both crates can compile this file.

@@ -10,7 +10,7 @@
 # prints one line per target: executions, findings of this run (crash, timeout > 10 s, out of
 # memory > 2 GiB), seconds. A finding stops that target and lands in fuzz/artifacts/<target>/;
 # minimise it with `cargo fuzz tmin <target> <file>`, fix it, and keep the minimised input under
-# tests/fuzz_regressions/<target>/ (tests/robustness_fuzz_regressions.rs replays them all).
+# tests/fixtures/fuzz/<target>/ (tests/it/fuzz_regressions.rs replays them all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-60}

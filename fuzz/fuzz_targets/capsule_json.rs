@@ -1,5 +1,5 @@
 //! Fuzz target `capsule_json`: arbitrary bytes as a custom capsule file, then meshing and measuring.
-//! The check itself is `checks::capsule_json` (fuzz/checks.rs), shared with tests/fuzz_regressions.rs.
+//! The check itself is `checks::capsule_json` (fuzz/checks.rs), shared with tests/it/fuzz_regressions.rs.
 #![no_main]
 
 #[path = "../checks.rs"]

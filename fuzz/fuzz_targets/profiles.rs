@@ -1,5 +1,5 @@
 //! Fuzz target `profiles`: arbitrary text as every kind of profile (furnace, material, printer, DEM scene).
-//! The check itself is `checks::profiles` (fuzz/checks.rs), shared with tests/fuzz_regressions.rs.
+//! The check itself is `checks::profiles` (fuzz/checks.rs), shared with tests/it/fuzz_regressions.rs.
 #![no_main]
 
 #[path = "../checks.rs"]

@@ -1,5 +1,5 @@
 //! Fuzz target `scene_parser`: arbitrary text into the `aggfab run` scene parser and its preflight.
-//! The check itself is `checks::scene_parser` (fuzz/checks.rs), shared with tests/fuzz_regressions.rs.
+//! The check itself is `checks::scene_parser` (fuzz/checks.rs), shared with tests/it/fuzz_regressions.rs.
 #![no_main]
 
 #[path = "../checks.rs"]

@@ -1,5 +1,5 @@
 //! Fuzz target `slicer`: arbitrary meshes and settings through the whole slicer and the G-code writer.
-//! The check itself is `checks::slicer` (fuzz/checks.rs), shared with tests/fuzz_regressions.rs.
+//! The check itself is `checks::slicer` (fuzz/checks.rs), shared with tests/it/fuzz_regressions.rs.
 #![no_main]
 
 #[path = "../checks.rs"]

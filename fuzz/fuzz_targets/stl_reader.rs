@@ -1,5 +1,5 @@
 //! Fuzz target `stl_reader`: arbitrary bytes into the STL reader (binary and ASCII) and the mesh checks.
-//! The check itself is `checks::stl_reader` (fuzz/checks.rs), shared with tests/fuzz_regressions.rs.
+//! The check itself is `checks::stl_reader` (fuzz/checks.rs), shared with tests/it/fuzz_regressions.rs.
 #![no_main]
 
 #[path = "../checks.rs"]

@@ -685,7 +685,7 @@ pub fn time_step(cfg: &SceneConfig, spec: &BodySpec) -> Result<TimeStep> {
     // SPEC's tcol grows as 1/sqrt(1 − ηn²) with the damping, but damping does not make an
     // explicit step any more stable (the spring's frequency is unchanged and the dashpot adds
     // its own limit): near ηn = 1 the damped tcol is 20× the undamped one and a step of tcol/5
-    // blows up (tests/robustness_extremes.rs). The limit is therefore taken from the undamped
+    // blows up (tests/it/robustness_extremes.rs). The limit is therefore taken from the undamped
     // contact, which is never longer.
     let tcol_undamped = ContactLaw { eta_n: 0.0, ..law }.tcol_s(0.5 * mmin);
     let dt_max = tcol_undamped * cfg.time.integrator.stable_tcol_fraction();

@@ -2,7 +2,7 @@
 //! (SPEC §2), a cube against the bead model, layer counts, beads inside the outline, the
 //! independent G-code reader, numerical extremes.
 
-mod support;
+use crate::support;
 use aggfab::geometry::{self, Mesh, Resolution, ShapeKind, ShapeRequest};
 use aggfab::slicer::{
     self, Feature, Hollow, Overrides, SliceJob, SliceSettings, bead_area_mm2, slice_solid_job,

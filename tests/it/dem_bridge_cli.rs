@@ -1,7 +1,7 @@
 //! `aggfab validate` end to end (issue 5): the SPEC §4 sphere benchmark, the VTK exports read
 //! by an independent reader, the verdict's linear load scaling, and bad input.
 
-mod support;
+use crate::support;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output};

@@ -2,10 +2,10 @@
 //!
 //! | axis | range | here / elsewhere |
 //! |---|---|---|
-//! | shape AR × dp | 1.0 … 20 × 0.1 … 100 mm | `tests/geometry_props.rs` (`extremes_of_ar_and_dp_stay_finite_and_closed`, proptests in between) |
+//! | shape AR × dp | 1.0 … 20 × 0.1 … 100 mm | `tests/it/geometry_props.rs` (`extremes_of_ar_and_dp_stay_finite_and_closed`, proptests in between) |
 //! | layer height | 0.05 mm … the 0.6 mm nozzle, just above it refused | here |
-//! | part size | one bead … 1 m | smallest printable cube here; 1 m in `tests/slicer_study.rs` (`extremes_give_clear_errors_or_correct_output`) |
-//! | furnace ramp | 0.1 … 100 °C/min | here (1 and 50 °C/min in `tests/thermal_extremes.rs`) |
+//! | part size | one bead … 1 m | smallest printable cube here; 1 m in `tests/it/slicer_study.rs` (`extremes_give_clear_errors_or_correct_output`) |
+//! | furnace ramp | 0.1 … 100 °C/min | here (1 and 50 °C/min in `tests/it/thermal_extremes.rs`) |
 //! | DEM restitution | e = 0.01, 0.99 | here |
 //! | DEM friction | μ = 0, 2 | here |
 //! | DEM time step | tcol/100 … just below the stability limit; just above it refused | here |
@@ -115,7 +115,7 @@ fn layer_heights_from_0_05_mm_to_the_nozzle() {
             } else {
                 // Contour + infill filling the region inside the contour (reaching into it by
                 // the overlap) to the density by volume, plus one connecting link per line
-                // (the bead model of tests/slicer_study.rs): the line-grid quantisation of a
+                // (the bead model of tests/it/slicer_study.rs): the line-grid quantisation of a
                 // 12 mm part stays within 10 %.
                 let b = a - 2.0 * w + 2.0 * s.infill_overlap * w;
                 let links = if s.infill_connect { b } else { 0.0 };

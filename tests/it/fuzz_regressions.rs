@@ -4,7 +4,7 @@
 //! `scripts/fuzz.sh` seeds the target with (the corpus, the profiles). A failure names the file.
 //! New findings come from `scripts/fuzz.sh` (docs/robustness.md).
 
-#[path = "../fuzz/checks.rs"]
+#[path = "../../fuzz/checks.rs"]
 mod checks;
 
 use std::path::{Path, PathBuf};

@@ -6,7 +6,7 @@
 //!   `aggfab::output::write_atomic`, and the next complete run removes it;
 //! - inputs are byte-identical to what they were;
 //! - DEM checkpoints stay readable through every kill, and a chain of killed-and-resumed runs ends
-//!   bit-identical to an uninterrupted one (one kill: `tests/dem_cli.rs`,
+//!   bit-identical to an uninterrupted one (one kill: `tests/it/dem_cli.rs`,
 //!   `killed_and_resumed_run_is_bit_identical`).
 //!
 //! The moments come from a generator seeded by the clock; the seed is in every failure message.
