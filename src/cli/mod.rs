@@ -14,6 +14,7 @@ pub mod lammps;
 pub mod pack;
 pub mod run;
 pub mod shape;
+pub mod shape_args;
 pub mod slice;
 pub mod thermal;
 pub mod validate;

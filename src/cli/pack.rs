@@ -2,7 +2,7 @@
 
 use aggfab::dem::scene::{self, BodySpec, RunOptions, SceneConfig, SceneKind};
 use aggfab::dem::{BodyTemplate, Fidelity, Integrator, Packing};
-use aggfab::geometry::{self, Resolution, ShapeKind, ShapeRequest};
+use aggfab::geometry::{self, Resolution, ShapeKind};
 use aggfab::{Error, Result};
 use clap::Args;
 use serde::Serialize;
@@ -22,18 +22,8 @@ pub struct PackArgs {
     /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom
     #[arg(long, value_parser = super::parse_arg::<ShapeKind>, required_unless_present = "resume", conflicts_with = "resume")]
     pub shape: Option<ShapeKind>,
-    /// Capsule aspect ratio L/dp (L including both caps)
-    #[arg(long)]
-    pub ar: Option<f64>,
-    /// Capsule diameter, mm
-    #[arg(long = "dp", value_name = "MM")]
-    pub dp_mm: Option<f64>,
-    /// Volume of one aggregate (the union), mm³
-    #[arg(long = "volume", value_name = "MM3")]
-    pub volume_mm3: Option<f64>,
-    /// Custom shape: JSON capsule file (see `aggfab shape --help`)
-    #[arg(long)]
-    pub capsules: Option<PathBuf>,
+    #[command(flatten)]
+    pub body: super::shape_args::ShapeFlags,
     /// Number of bodies
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     pub count: Option<usize>,
@@ -103,6 +93,7 @@ pub fn run(args: PackArgs) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create the VTK directory", e))?;
     }
     let mut inputs: Vec<PathBuf> = args
+        .body
         .capsules
         .iter()
         .chain(args.profile.iter())
@@ -160,17 +151,8 @@ pub fn run(args: PackArgs) -> Result<()> {
                 cfg.time.dt_s = Some(aggfab::error::require_positive("--dt", dt, "s")?);
             }
             cfg.validate("scene")?;
-            let custom = match &args.capsules {
-                Some(path) => Some(geometry::solve::read_custom(path)?),
-                None => None,
-            };
-            let mut req = ShapeRequest {
-                ar: args.ar,
-                dp_mm: args.dp_mm,
-                volume_mm3: args.volume_mm3,
-                sphericity: None,
-                edge_mm: None,
-            };
+            let custom = args.body.custom()?;
+            let mut req = args.body.request();
             if req.dp_mm.is_none() && req.volume_mm3.is_none() && kind != ShapeKind::Custom {
                 req.dp_mm = cfg.particles.dp_mm;
             }

@@ -2,7 +2,7 @@
 
 use aggfab::Result;
 use aggfab::geometry::stl::{StlFormat, write_stl_file};
-use aggfab::geometry::{self, Resolution, ShapeKind, ShapeRequest, ShapeSummary};
+use aggfab::geometry::{self, Resolution, ShapeKind, ShapeSummary};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -18,24 +18,8 @@ pub struct ShapeArgs {
     /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom
     #[arg(value_parser = super::parse_arg::<ShapeKind>)]
     pub kind: ShapeKind,
-    /// Capsule aspect ratio L/dp, L including both caps (>= 1)
-    #[arg(long)]
-    pub ar: Option<f64>,
-    /// Capsule diameter, mm
-    #[arg(long = "dp", value_name = "MM")]
-    pub dp_mm: Option<f64>,
-    /// Volume of the union, mm³
-    #[arg(long = "volume", value_name = "MM3")]
-    pub volume_mm3: Option<f64>,
-    /// Target sphericity (solves for AR)
-    #[arg(long)]
-    pub sphericity: Option<f64>,
-    /// Tetrahedron: vertex-to-vertex distance of the capsule axes, mm
-    #[arg(long = "edge", value_name = "MM")]
-    pub edge_mm: Option<f64>,
-    /// Custom shape: JSON file with {"capsules": [{"a_mm": [..], "b_mm": [..], "radius_mm": r}], "pd": [0,0,1]}
-    #[arg(long)]
-    pub capsules: Option<PathBuf>,
+    #[command(flatten)]
+    pub shape: super::shape_args::ShapeFlags,
     /// coarse, standard, fine, reference, or a facet size in mm
     #[arg(long, default_value = "standard", value_parser = super::parse_arg::<Resolution>)]
     pub resolution: Resolution,
@@ -51,20 +35,11 @@ pub struct ShapeArgs {
 }
 
 pub fn run(args: ShapeArgs) -> Result<()> {
-    let custom = match &args.capsules {
-        Some(path) => Some(geometry::solve::read_custom(path)?),
-        None => None,
-    };
-    let req = ShapeRequest {
-        ar: args.ar,
-        dp_mm: args.dp_mm,
-        volume_mm3: args.volume_mm3,
-        sphericity: args.sphericity,
-        edge_mm: args.edge_mm,
-    };
+    let custom = args.shape.custom()?;
+    let req = args.shape.request();
     let (shape, metrics, mesh) = geometry::make_shape(args.kind, &req, custom, args.resolution)?;
     if let Some(out) = &args.output {
-        let inputs: Vec<&std::path::Path> = args.capsules.iter().map(|p| p.as_path()).collect();
+        let inputs = args.shape.inputs();
         let format = if args.ascii {
             StlFormat::Ascii
         } else {

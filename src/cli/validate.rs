@@ -6,7 +6,7 @@ use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, Validation, validate};
 use aggfab::dem_bridge::verdict::{StrengthProfile, study_strength};
 use aggfab::dem_bridge::{export, plots};
-use aggfab::geometry::{self, Capsule, Resolution, ShapeKind, ShapeRequest};
+use aggfab::geometry::{self, Capsule, Resolution, ShapeKind};
 use aggfab::{Error, Result};
 use clap::Args;
 use serde::{Deserialize, Serialize};
@@ -29,18 +29,11 @@ aggfab validate --shape tetrapod --ar 4.5 --volume 733 --scene pour --count 40 -
 aggfab validate --from-lammps deck/ --design-load-kpa 700 --json"
 )]
 pub struct ValidateArgs {
+    /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom (the designed body)
     #[arg(long, value_parser = super::parse_arg::<ShapeKind>)]
     pub shape: Option<ShapeKind>,
-    #[arg(long)]
-    pub ar: Option<f64>,
-    #[arg(long = "dp", value_name = "MM")]
-    pub dp_mm: Option<f64>,
-    #[arg(long = "volume", value_name = "MM3")]
-    pub volume_mm3: Option<f64>,
-    #[arg(long = "edge", value_name = "MM")]
-    pub edge_mm: Option<f64>,
-    #[arg(long)]
-    pub capsules: Option<PathBuf>,
+    #[command(flatten)]
+    pub body: super::shape_args::ShapeFlags,
     /// JSON with shrinkage_ld_pct and shrinkage_pd_pct (aggfab thermal/compensate --json), or
     /// with a "capsules" list (packed as it is)
     #[arg(long = "sintered-from", value_name = "FILE.json")]
@@ -186,17 +179,8 @@ fn body_source(args: &ValidateArgs) -> Result<BodySource> {
             "give --shape KIND (with --ar/--dp/--volume), or --sintered-from FILE with capsules",
         )
     })?;
-    let custom = match &args.capsules {
-        Some(p) => Some(geometry::solve::read_custom(p)?),
-        None => None,
-    };
-    let req = ShapeRequest {
-        ar: args.ar,
-        dp_mm: args.dp_mm,
-        volume_mm3: args.volume_mm3,
-        sphericity: None,
-        edge_mm: args.edge_mm,
-    };
+    let custom = args.body.custom()?;
+    let req = args.body.request();
     let shape = geometry::resolve(kind, &req, custom, Resolution::Standard)?;
     let (ld, pd_pct, pd) = match &from {
         Some(f) => {
