@@ -1,7 +1,6 @@
 //! The integration tests, one test crate (one link instead of one per file). Each module is
 //! one area; shared helpers are in `support`.
 
-mod support;
 mod corpus_cli;
 mod dem_bridge_cli;
 mod dem_bridge_curves;
@@ -18,6 +17,7 @@ mod robustness_output;
 mod shape_cli;
 mod slicer_cli;
 mod slicer_study;
+mod support;
 mod thermal_calibration;
 mod thermal_cli;
 mod thermal_compensation;
