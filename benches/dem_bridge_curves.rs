@@ -27,7 +27,7 @@
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::forces::DistributionType;
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, validate};
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, validate};
 use aggfab::dem_bridge::verdict::study_strength;
 use aggfab::geometry::{Resolution, Shape, ShapeKind, ShapeRequest, measure, resolve};
 use aggfab::report::plot::{Figure, Series, Style, render_svg};
@@ -61,7 +61,7 @@ struct Record {
     threads: usize,
     bodies: usize,
     porosity: f64,
-    porosity_core: f64,
+    porosity_interior: f64,
     coordination: f64,
     particle_contacts: usize,
     k_tail: Option<f64>,
@@ -178,6 +178,8 @@ fn run(job: &Job, threads: usize) -> Record {
         threads: Some(threads),
         seed: job.seed,
         design_load_kpa: DESIGN_LOAD_KPA,
+        // The study's own loads (a pour's weight, the 500 N piston), as SPEC §4 ran them.
+        load_model: LoadModel::Linear,
         strength: study_strength(),
         powder_bed: false,
         resolution: Resolution::Standard,
@@ -203,7 +205,7 @@ fn run(job: &Job, threads: usize) -> Record {
         threads,
         bodies: a.bodies,
         porosity: a.porosity,
-        porosity_core: a.porosity_core,
+        porosity_interior: a.porosity_interior,
         coordination: a.coordination,
         particle_contacts: a.particle_contacts,
         k_tail: f.map(|f| f.k_tail),
@@ -253,7 +255,7 @@ fn write_csv(path: &Path, records: &[Record]) {
     let opt = |x: Option<f64>| x.map(|v| format!("{v}")).unwrap_or_default();
     let mut text = String::from(
         "sweep,case,shape,scene,ar,dp_mm,volume_mm3,sphericity,convexity,preset,seed,count,\
-         threads,bodies,porosity,porosity_core,coordination,particle_contacts,k_tail,k_tail_ci_lo,\
+         threads,bodies,porosity,porosity_interior,coordination,particle_contacts,k_tail,k_tail_ci_lo,\
          k_tail_ci_hi,tail_contacts,dist_type,low_force_depletion,max_i,q999_i,q99_i,\
          bed_height_mm,container_diameter_mm,dt_s,steps,simulated_s,settled,\
          max_overlap_dp_run,dem_wall_s,wall_s,load_start,load_end\n",
@@ -279,7 +281,7 @@ fn write_csv(path: &Path, records: &[Record]) {
             format!("{}", r.threads),
             format!("{}", r.bodies),
             format!("{}", r.porosity),
-            format!("{}", r.porosity_core),
+            format!("{}", r.porosity_interior),
             format!("{}", r.coordination),
             format!("{}", r.particle_contacts),
             opt(r.k_tail),
@@ -449,7 +451,7 @@ fn tetrapod_report(records: &[Record], out: &Path) {
     }
     println!("\n### Tetrapods, 733 mm³, pour scene: porosity against AR and Ψ\n");
     println!(
-        "| preset | AR | dp mm | Ψ | Ω | seeds | bodies | bed mm | porosity | porosity_core | coordination | wall s | settled |"
+        "| preset | AR | dp mm | Ψ | Ω | seeds | bodies | bed mm | porosity | porosity_interior | coordination | wall s | settled |"
     );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let groups = by_point(&recs);
@@ -477,10 +479,10 @@ fn tetrapod_report(records: &[Record], out: &Path) {
                 run_psi.push(r.sphericity);
                 run_ar.push(r.ar);
                 run_eps.push(r.porosity);
-                run_core.push(r.porosity_core);
+                run_core.push(r.porosity_interior);
             }
             let (e, esd) = mean_sd(&rs.iter().map(|r| r.porosity).collect::<Vec<_>>());
-            let (c, csd) = mean_sd(&rs.iter().map(|r| r.porosity_core).collect::<Vec<_>>());
+            let (c, csd) = mean_sd(&rs.iter().map(|r| r.porosity_interior).collect::<Vec<_>>());
             let (z, _) = mean_sd(&rs.iter().map(|r| r.coordination).collect::<Vec<_>>());
             let (w, _) = mean_sd(&rs.iter().map(|r| r.wall_s).collect::<Vec<_>>());
             let (h, _) = mean_sd(&rs.iter().map(|r| r.bed_height_mm).collect::<Vec<_>>());
@@ -545,7 +547,7 @@ fn star_report(records: &[Record], out: &Path) {
     }
     println!("\n### Stars, compress scene: force tail k and stress tail against Ψ\n");
     println!(
-        "| preset | L/dp | dp mm | Ψ | seeds | bodies | porosity_core | contacts | k [95 % CI] | type (depletion) | max i | 99.9 % i | 99 % i | wall s |"
+        "| preset | L/dp | dp mm | Ψ | seeds | bodies | porosity_interior | contacts | k [95 % CI] | type (depletion) | max i | 99.9 % i | 99 % i | wall s |"
     );
     println!(
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
@@ -583,7 +585,7 @@ fn star_report(records: &[Record], out: &Path) {
             let (mxm, mxsd) = mean_sd(&rs.iter().map(|r| r.max_i).collect::<Vec<_>>());
             let (qm, qsd) = mean_sd(&rs.iter().map(|r| r.q999_i).collect::<Vec<_>>());
             let (q99, _) = mean_sd(&rs.iter().filter_map(|r| r.q99_i).collect::<Vec<_>>());
-            let (c, _) = mean_sd(&rs.iter().map(|r| r.porosity_core).collect::<Vec<_>>());
+            let (c, _) = mean_sd(&rs.iter().map(|r| r.porosity_interior).collect::<Vec<_>>());
             let (w, _) = mean_sd(&rs.iter().map(|r| r.wall_s).collect::<Vec<_>>());
             let ci = r0.k_tail_ci.unwrap_or([f64::NAN; 2]);
             let types: Vec<String> = rs
@@ -700,7 +702,7 @@ fn fidelity_report(records: &[Record], out: &Path) {
     }
     println!("\n### Fidelity presets: wall time and deviation from `paper`\n");
     println!(
-        "| case | preset | seeds | bodies | cylinder mm | bed mm | dt s | steps | wall s | porosity | Δ vs paper | porosity_core | Δ vs paper | k | Δ vs paper | max i | 99.9 % i | settled | load |"
+        "| case | preset | seeds | bodies | cylinder mm | bed mm | dt s | steps | wall s | porosity | Δ vs paper | porosity_interior | Δ vs paper | k | Δ vs paper | max i | 99.9 % i | settled | load |"
     );
     println!(
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
@@ -711,9 +713,9 @@ fn fidelity_report(records: &[Record], out: &Path) {
     cases.sort();
     cases.dedup();
     let mut fig = Figure::new(
-        "Bridge presets: |Δ porosity_core| vs paper against wall time",
+        "Bridge presets: |Δ porosity_interior| vs paper against wall time",
         "wall time, s",
-        "|Δ porosity_core|",
+        "|Δ porosity_interior|",
     );
     for (case_name, count) in &cases {
         let case = &match count {
@@ -731,7 +733,7 @@ fn fidelity_report(records: &[Record], out: &Path) {
             |f: &dyn Fn(&Record) -> f64| mean_sd(&paper.iter().map(|r| f(r)).collect::<Vec<_>>()).0;
         let (pe, pc, pk) = (
             pm(&|r| r.porosity),
-            pm(&|r| r.porosity_core),
+            pm(&|r| r.porosity_interior),
             pm(&|r| r.k_tail.unwrap_or(f64::NAN)),
         );
         let (mut xs, mut ys) = (vec![], vec![]);
@@ -743,7 +745,7 @@ fn fidelity_report(records: &[Record], out: &Path) {
             let col =
                 |f: &dyn Fn(&Record) -> f64| mean_sd(&rs.iter().map(|r| f(r)).collect::<Vec<_>>());
             let (e, esd) = col(&|r| r.porosity);
-            let (c, csd) = col(&|r| r.porosity_core);
+            let (c, csd) = col(&|r| r.porosity_interior);
             let (k, ksd) = col(&|r| r.k_tail.unwrap_or(f64::NAN));
             let (w, _) = col(&|r| r.wall_s);
             let (mx, _) = col(&|r| r.max_i);
@@ -829,7 +831,7 @@ fn main() {
                 r.seed,
                 r.bodies,
                 r.porosity,
-                r.porosity_core,
+                r.porosity_interior,
                 r.k_tail,
                 r.max_i,
                 r.q999_i,

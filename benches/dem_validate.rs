@@ -39,11 +39,11 @@ fn main() {
     .unwrap();
     let s = &p.stats;
     println!("{}", serde_json::to_string_pretty(s).unwrap());
-    let ok = (0.36..=0.45).contains(&s.porosity_core);
+    let ok = (0.36..=0.45).contains(&s.porosity_trimmed);
     println!(
-        "RESULT porosity {:.4} porosity_core {:.4} (SPEC range 0.36–0.45: {})",
+        "RESULT porosity {:.4} porosity_trimmed {:.4} (SPEC range 0.36–0.45: {})",
         s.porosity,
-        s.porosity_core,
+        s.porosity_trimmed,
         if ok { "inside" } else { "OUTSIDE" }
     );
 }

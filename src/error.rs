@@ -132,3 +132,70 @@ pub fn require_positive(what: &str, value: f64, unit: &str) -> Result<f64> {
     }
     Ok(value)
 }
+
+/// The values a checked number may take (see [`require_in`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bounds {
+    /// `> 0`
+    Positive,
+    /// `>= 0`
+    NonNegative,
+    /// `>= lo`
+    AtLeast(f64),
+    /// `[lo, hi]`
+    Closed(f64, f64),
+    /// `[lo, hi)`
+    ClosedOpen(f64, f64),
+    /// `(lo, hi]`
+    OpenClosed(f64, f64),
+}
+
+impl Bounds {
+    fn contains(self, v: f64) -> bool {
+        match self {
+            Bounds::Positive => v > 0.0,
+            Bounds::NonNegative => v >= 0.0,
+            Bounds::AtLeast(lo) => v >= lo,
+            Bounds::Closed(lo, hi) => (lo..=hi).contains(&v),
+            Bounds::ClosedOpen(lo, hi) => v >= lo && v < hi,
+            Bounds::OpenClosed(lo, hi) => v > lo && v <= hi,
+        }
+    }
+
+    fn describe(self) -> String {
+        match self {
+            Bounds::Positive => "> 0".into(),
+            Bounds::NonNegative => ">= 0".into(),
+            Bounds::AtLeast(lo) => format!(">= {lo}"),
+            Bounds::Closed(lo, hi) => format!("in [{lo}, {hi}]"),
+            Bounds::ClosedOpen(lo, hi) => format!("in [{lo}, {hi})"),
+            Bounds::OpenClosed(lo, hi) => format!("in ({lo}, {hi}]"),
+        }
+    }
+}
+
+/// The one range check of user-supplied numbers: `value` must be finite and within `bounds`;
+/// the error names `what`, the range with its `unit`, and `hint` (where the usual value comes
+/// from, e.g. "SPEC §4: 0.35"; may be empty).
+pub fn require_in(what: &str, value: f64, bounds: Bounds, unit: &str, hint: &str) -> Result<f64> {
+    if value.is_finite() && bounds.contains(value) {
+        return Ok(value);
+    }
+    let range = bounds.describe();
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    let problem = if value.is_finite() {
+        format!("{value}{unit} is not {range}")
+    } else {
+        format!("{value} is not a finite number")
+    };
+    let fix = if hint.is_empty() {
+        format!("give a value {range}{unit}")
+    } else {
+        format!("give a value {range}{unit} ({hint})")
+    };
+    Err(Error::input(what, problem, fix))
+}

@@ -14,6 +14,7 @@
 pub mod dem;
 pub mod dem_bridge;
 pub mod error;
+pub mod fidelity;
 pub mod geometry;
 pub mod output;
 pub mod pipeline;
@@ -23,3 +24,4 @@ pub mod slicer;
 pub mod thermal;
 
 pub use error::{Error, Result};
+pub use fidelity::Fidelity;

@@ -12,6 +12,7 @@ macro_rules! outln {
 pub mod compensate;
 pub mod lammps;
 pub mod pack;
+pub mod progress;
 pub mod run;
 pub mod shape;
 pub mod shape_args;
@@ -29,6 +30,12 @@ pub fn parse_arg<T: std::str::FromStr<Err = aggfab::Error>>(
 ) -> std::result::Result<T, String> {
     s.parse().map_err(|e: aggfab::Error| e.to_string())
 }
+
+/// The help of every `--fidelity` flag: the same three words everywhere, one story.
+pub const FIDELITY_HELP: &str = "Speed/accuracy preset, the same words on every subcommand: \
+fast (screening: coarser steps, smaller beds), standard (SPEC's accuracy rules at a fraction of the cost), \
+paper (the study's set-up as SPEC gives it). Each command's default is the one its job needs: \
+pack reproduces a scene (paper), validate and flow judge a design (standard), run's default scene screens (fast)";
 
 /// Prints one JSON object on stdout. A closed pipe (`aggfab ... --json | head`) is not an
 /// error: the reader has what it wanted.

@@ -20,24 +20,30 @@ aggfab pack --resume run.ckpt --json"
 )]
 pub struct PackArgs {
     /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom
-    #[arg(long, value_parser = super::parse_arg::<ShapeKind>, required_unless_present = "resume", conflicts_with = "resume")]
+    #[arg(
+        long,
+        value_enum,
+        required_unless_present = "resume",
+        conflicts_with = "resume"
+    )]
     pub shape: Option<ShapeKind>,
     #[command(flatten)]
     pub body: super::shape_args::ShapeFlags,
     /// Number of bodies
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     pub count: Option<usize>,
-    /// pour (SPEC §4 porosity study) or compress (stress study)
-    #[arg(long, default_value = "pour", value_parser = super::parse_arg::<SceneKind>)]
-    pub scene: SceneKind,
+    /// pour (SPEC §4 porosity study) or compress (stress study); default: the profile's kind,
+    /// else pour. Given with a profile of the other kind: an error, never overridden
+    #[arg(long, value_enum)]
+    pub scene: Option<SceneKind>,
     /// Scene profile (TOML) merged over the built-in one of its kind
     #[arg(long)]
     pub profile: Option<PathBuf>,
-    /// fast, standard or paper (= the profile as written; SPEC values)
-    #[arg(long, default_value = "paper", value_parser = super::parse_arg::<Fidelity>)]
+    #[arg(long, value_enum, default_value_t = Fidelity::Paper, long_help = super::FIDELITY_HELP)]
+    /// fast | standard | paper [default: paper = the profile as written, SPEC values]
     pub fidelity: Fidelity,
-    /// verlet or ab3 (overrides the profile)
-    #[arg(long, value_parser = super::parse_arg::<Integrator>)]
+    /// verlet or ab3 (overrides the profile; default: the profile's, verlet)
+    #[arg(long, value_enum)]
     pub integrator: Option<Integrator>,
     /// Time step, s (overrides the profile)
     #[arg(long = "dt", value_name = "S")]
@@ -74,6 +80,8 @@ struct Summary<'a> {
     shape: &'a str,
     #[serde(flatten)]
     stats: &'a aggfab::dem::RunStats,
+    /// The issue-4 contract's name of `porosity_trimmed` (30 mm off the bottom and the top).
+    porosity_core: f64,
     output: Option<String>,
     checkpoint: Option<String>,
 }
@@ -102,7 +110,7 @@ pub fn run(args: PackArgs) -> Result<()> {
         .collect();
     inputs.dedup();
     let show = !args.json && std::io::stderr().is_terminal();
-    let bar = aggfab::dem::progress::DemBar::new(show);
+    let bar = super::progress::DemBar::new(show);
     let mut progress = bar.callback();
     for out in args.output.iter().chain(args.checkpoint.iter()) {
         aggfab::output::refuse_input_overwrite(
@@ -133,17 +141,23 @@ pub fn run(args: PackArgs) -> Result<()> {
         None => {
             let kind = args.shape.expect("clap requires --shape");
             let mut cfg = match &args.profile {
-                Some(path) => SceneConfig::from_file(path, Some(args.scene))?,
-                None => SceneConfig::spec(args.scene),
+                Some(path) => SceneConfig::from_file(path, args.scene)?,
+                None => SceneConfig::spec(args.scene.unwrap_or(SceneKind::Pour)),
             };
-            if args.profile.is_some() && cfg.kind() != args.scene && args.scene != SceneKind::Pour {
-                return Err(Error::input(
-                    "--scene",
-                    format!("the profile is a {} scene", cfg.kind().name()),
-                    "drop --scene or use a matching profile",
-                ));
+            if let Some(kind) = args.scene {
+                if cfg.kind() != kind {
+                    return Err(Error::input(
+                        "--scene",
+                        format!(
+                            "{} was given, but the profile is a {} scene",
+                            kind.name(),
+                            cfg.kind().name()
+                        ),
+                        "drop --scene or use a matching profile",
+                    ));
+                }
             }
-            args.fidelity.apply(&mut cfg);
+            cfg.apply_preset(args.fidelity);
             if let Some(i) = args.integrator {
                 cfg.time.integrator = i;
             }
@@ -180,6 +194,7 @@ pub fn run(args: PackArgs) -> Result<()> {
             scene: packing.scene.kind().name(),
             shape: &shape_name,
             stats: s,
+            porosity_core: s.porosity_trimmed,
             output: args.output.as_ref().map(|p| p.display().to_string()),
             checkpoint: args.checkpoint.as_ref().map(|p| p.display().to_string()),
         })?;
@@ -193,9 +208,9 @@ pub fn run(args: PackArgs) -> Result<()> {
             s.stop_reason
         );
         outln!(
-            "  porosity    {:.4} (core {:.4}), bed {:.1} mm, max overlap {:.4} dp",
+            "  porosity    {:.4} (trimmed {:.4}), bed {:.1} mm, max overlap {:.4} dp",
             s.porosity,
-            s.porosity_core,
+            s.porosity_trimmed,
             s.bed_height_m * 1e3,
             s.max_overlap_dp
         );

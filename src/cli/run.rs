@@ -40,7 +40,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         out_dir: args.out.clone(),
         force: args.force,
         fidelity: args.fidelity,
-        progress: std::io::stderr().is_terminal(),
+        observer: std::io::stderr()
+            .is_terminal()
+            .then(|| std::sync::Arc::new(super::progress::StageLines::new()) as _),
     };
     let summary = run_scene(&scene, &opts)?;
     super::print_json(&summary)

@@ -3,7 +3,7 @@
 
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, Validation, validate};
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, Validation, validate};
 use aggfab::dem_bridge::verdict::{StrengthProfile, study_strength};
 use aggfab::dem_bridge::{export, plots};
 use aggfab::geometry::{self, Capsule, Resolution, ShapeKind};
@@ -30,7 +30,7 @@ aggfab validate --from-lammps deck/ --design-load-kpa 700 --json"
 )]
 pub struct ValidateArgs {
     /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom (the designed body)
-    #[arg(long, value_parser = super::parse_arg::<ShapeKind>)]
+    #[arg(long, value_enum)]
     pub shape: Option<ShapeKind>,
     #[command(flatten)]
     pub body: super::shape_args::ShapeFlags,
@@ -53,8 +53,10 @@ pub struct ValidateArgs {
     /// Bodies (default: from the fidelity preset's bed size)
     #[arg(long)]
     pub count: Option<usize>,
-    #[arg(long, default_value = "compress", value_parser = super::parse_arg::<SceneKind>)]
-    pub scene: SceneKind,
+    /// pour (SPEC §4 porosity study) or compress (stress study); default: the profile's kind,
+    /// else compress. Given with a profile of the other kind: an error, never overridden
+    #[arg(long, value_enum)]
+    pub scene: Option<SceneKind>,
     /// DEM scene profile over the SPEC defaults
     #[arg(long)]
     pub profile: Option<PathBuf>,
@@ -72,9 +74,14 @@ pub struct ValidateArgs {
     /// The parts were debound in a powder bed (strength × the profile's powder_bed_factor)
     #[arg(long = "powder-bed")]
     pub powder_bed: bool,
-    /// fast | standard | paper
-    #[arg(long, default_value = "standard", value_parser = super::parse_arg::<Fidelity>)]
+    /// fast | standard | paper [default: standard, the preset that judges a design]
+    #[arg(long, value_enum, default_value_t = Fidelity::Standard, long_help = super::FIDELITY_HELP)]
     pub fidelity: Fidelity,
+    /// How the design load reaches the packing: piston (pressed to the design pressure and
+    /// held at rest) or linear (the scene's own load scaled, a screening estimate); default:
+    /// linear at fast, piston at standard and paper
+    #[arg(long = "load-model", value_enum)]
+    pub load_model: Option<LoadModel>,
     #[arg(long)]
     pub threads: Option<usize>,
     #[arg(long, default_value_t = 1)]
@@ -119,7 +126,14 @@ struct SinteredFrom {
 #[derive(Serialize)]
 struct Summary<'a> {
     porosity: f64,
+    /// The issue-5 contract's name of `porosity_interior`.
     porosity_core: f64,
+    /// Porosity at least one particle length from every wall and the bed top.
+    porosity_interior: f64,
+    /// Porosity of the bed less 30 mm at the bottom and the top (`aggfab pack`'s).
+    porosity_trimmed: f64,
+    /// How the design load reached the packing: piston or linear.
+    load_model: &'static str,
     k_tail: Option<f64>,
     k_tail_ci: Option<[f64; 2]>,
     dist_type: Option<&'static str>,
@@ -247,15 +261,23 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             )
         })?;
     }
+    let scene = match (args.scene, &args.profile) {
+        (Some(k), _) => k,
+        (None, Some(p)) => aggfab::dem::SceneConfig::from_file(p, None)?.kind(),
+        (None, None) => SceneKind::Compress,
+    };
     let req = ValidateRequest {
         body,
-        scene: args.scene,
+        scene,
         profile: args.profile.clone(),
         count: args.count,
         fidelity: args.fidelity,
         threads: args.threads,
         seed: args.seed,
         design_load_kpa: args.design_load_kpa,
+        load_model: args
+            .load_model
+            .unwrap_or(LoadModel::default_for(args.fidelity)),
         strength,
         powder_bed: args.powder_bed,
         resolution: Resolution::Standard,
@@ -264,7 +286,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         return super::lammps::write(dir, &args, &req);
     }
     let show = !args.json && std::io::stderr().is_terminal();
-    let bar = aggfab::dem::progress::DemBar::new(show);
+    let bar = super::progress::DemBar::new(show);
     let mut progress = bar.callback();
     let v = validate(&req, if show { Some(&mut progress) } else { None })?;
     bar.finish();
@@ -293,7 +315,10 @@ fn report(
     let a = &v.analysis;
     let summary = Summary {
         porosity: a.porosity,
-        porosity_core: a.porosity_core,
+        porosity_core: a.porosity_interior,
+        porosity_interior: a.porosity_interior,
+        porosity_trimmed: v.packing.stats.porosity_trimmed,
+        load_model: v.load_model.name(),
         k_tail: a.forces.as_ref().map(|f| f.k_tail),
         k_tail_ci: a.forces.as_ref().map(|f| f.k_tail_ci),
         dist_type: a.forces.as_ref().map(|f| match f.dist_type {
@@ -324,13 +349,13 @@ fn report(
         return super::print_json(&summary);
     }
     outln!(
-        "{} {} bodies ({} scene, {} preset): porosity {:.4} (core {:.4}), coordination {:.2}",
+        "{} {} bodies ({} scene, {} preset): porosity {:.4} (interior {:.4}), coordination {:.2}",
         summary.bodies,
         v.body_name,
         summary.scene,
         summary.fidelity,
         a.porosity,
-        a.porosity_core,
+        a.porosity_interior,
         a.coordination
     );
     if let Some(r) = lammps {

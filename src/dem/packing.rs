@@ -86,8 +86,13 @@ pub struct RunStats {
     pub fidelity: String,
     pub restitution_spec: f64,
     pub restitution_effective: f64,
+    /// Porosity of the whole bed, floor to top (SPEC §4).
     pub porosity: f64,
-    pub porosity_core: f64,
+    /// Porosity of the bed less `[output] core_trim_mm` (SPEC: 30 mm) at the bottom and the
+    /// top (the cylinder wall stays in). Not the analysis' `porosity_interior`, which also keeps
+    /// one particle length off the cylinder wall.
+    #[serde(alias = "porosity_core")]
+    pub porosity_trimmed: f64,
     /// Top of the packing above the floor, m (the piston for the compression scene).
     pub bed_height_m: f64,
     /// Largest overlap / smaller capsule diameter in the final state.
@@ -98,7 +103,7 @@ pub struct RunStats {
     pub kinetic_energy_per_body_j: f64,
     pub contacts: usize,
     pub wall_contacts: usize,
-    /// Mean particle–particle contacts per body.
+    /// Mean particle–particle contacts per body (physical contacts: one per touch).
     pub coordination: f64,
     pub neighbor_builds: u64,
     pub settled: bool,
@@ -106,6 +111,34 @@ pub struct RunStats {
     pub features: Option<Features>,
     pub memory_bytes: usize,
     pub memory_bytes_per_body: f64,
+    pub warnings: Vec<String>,
+}
+
+/// What a run reports besides the packing's geometry (the inputs of [`Packing::assemble`]).
+#[derive(Clone, Debug, Default)]
+pub struct RunFigures {
+    pub steps: u64,
+    pub simulated_s: f64,
+    pub wall_s: f64,
+    /// Body-steps done (for the throughput).
+    pub body_steps: u64,
+    /// Capsule-steps done (0: not counted).
+    pub capsule_steps: u64,
+    pub threads: usize,
+    pub seed: u64,
+    pub dt_s: f64,
+    pub tcol_s: f64,
+    pub dt_stable_max_s: f64,
+    pub integrator: String,
+    pub fidelity: String,
+    pub kinetic_energy_j: f64,
+    /// Largest overlap / dp over the run (`None`: only the final state is known).
+    pub max_overlap_dp_run: Option<f64>,
+    pub neighbor_builds: u64,
+    pub settled: bool,
+    pub stop_reason: String,
+    pub features: Option<Features>,
+    pub memory_bytes: usize,
     pub warnings: Vec<String>,
 }
 
@@ -122,6 +155,111 @@ pub struct Packing {
 }
 
 impl Packing {
+    /// The packing of a finished run (aggfab's DEM or a LAMMPS run read back): porosities
+    /// (whole bed from the floor to `top_m`, and trimmed by `[output] core_trim_mm`), contact
+    /// counts, coordination, overlaps and the warnings every packing must carry (an overlap
+    /// above the compression scene's limit, a bed too low for the trimmed porosity).
+    pub fn assemble(
+        templates: Vec<BodyTemplate>,
+        bodies: Vec<BodyRecord>,
+        contacts: Vec<ContactRecord>,
+        container: Container,
+        scene: super::SceneConfig,
+        top_m: f64,
+        run: RunFigures,
+    ) -> Packing {
+        let radius = container.radius_m;
+        let trim = scene.output.core_trim_mm * 1e-3;
+        let porosity = porosity_between(&templates, &bodies, radius, 0.0, top_m);
+        let porosity_trimmed = porosity_between(&templates, &bodies, radius, trim, top_m - trim);
+        let n = bodies.len();
+        let pair_contacts = contacts.iter().filter(|c| c.body_j.is_some()).count();
+        let wall_contacts = contacts.len() - pair_contacts;
+        let dp_of = |b: usize| {
+            2.0 * bodies[b]
+                .capsules
+                .iter()
+                .map(|k| k.radius_m)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let max_overlap = contacts
+            .iter()
+            .map(|c| {
+                let d = dp_of(c.body_i as usize)
+                    .min(c.body_j.map_or(f64::INFINITY, |j| dp_of(j as usize)));
+                c.overlap_m / d
+            })
+            .fold(0.0, f64::max);
+        let max_overlap_run = run
+            .max_overlap_dp_run
+            .unwrap_or(max_overlap)
+            .max(max_overlap);
+        let mut warnings = run.warnings;
+        if let Some(c) = scene.compress() {
+            if max_overlap_run > c.overlap_limit_dp {
+                warnings.push(format!(
+                    "the largest overlap during the run was {max_overlap_run:.3} dp, above the {:.3} dp SPEC §4 allows: lower dt_s or raise kn",
+                    c.overlap_limit_dp
+                ));
+            }
+        }
+        if !porosity_trimmed.is_finite() {
+            warnings.push(format!(
+                "the packing is lower than twice core_trim_mm ({:.0} mm): porosity_trimmed is undefined (reported as 0)",
+                2.0 * trim * 1e3
+            ));
+        }
+        let wall_s = run.wall_s.max(1e-9);
+        let law = scene.law();
+        let stats = RunStats {
+            bodies: n,
+            capsules: bodies.iter().map(|b| b.capsules.len()).sum(),
+            steps: run.steps,
+            simulated_s: run.simulated_s,
+            wall_s: run.wall_s,
+            body_steps_per_s: run.body_steps as f64 / wall_s,
+            capsule_steps_per_s: run.capsule_steps as f64 / wall_s,
+            threads: run.threads,
+            seed: run.seed,
+            dt_s: run.dt_s,
+            tcol_s: run.tcol_s,
+            dt_stable_max_s: run.dt_stable_max_s,
+            integrator: run.integrator,
+            fidelity: run.fidelity,
+            restitution_spec: law.restitution_spec(),
+            restitution_effective: law.restitution_effective(),
+            porosity,
+            porosity_trimmed: if porosity_trimmed.is_finite() {
+                porosity_trimmed
+            } else {
+                0.0
+            },
+            bed_height_m: top_m,
+            max_overlap_dp: max_overlap,
+            max_overlap_dp_run: max_overlap_run,
+            kinetic_energy_j: run.kinetic_energy_j,
+            kinetic_energy_per_body_j: run.kinetic_energy_j / n.max(1) as f64,
+            contacts: pair_contacts,
+            wall_contacts,
+            coordination: 2.0 * pair_contacts as f64 / n.max(1) as f64,
+            neighbor_builds: run.neighbor_builds,
+            settled: run.settled,
+            stop_reason: run.stop_reason,
+            features: run.features,
+            memory_bytes: run.memory_bytes,
+            memory_bytes_per_body: run.memory_bytes as f64 / n.max(1) as f64,
+            warnings,
+        };
+        Packing {
+            templates,
+            bodies,
+            container,
+            contacts,
+            stats,
+            scene,
+        }
+    }
+
     /// Bodies of a simulation, with their world capsules.
     pub fn body_records(sim: &Sim) -> Vec<BodyRecord> {
         (0..sim.n_bodies())

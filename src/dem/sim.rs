@@ -33,7 +33,7 @@ const BODY_CHUNK: usize = 64;
 pub const MAX_WALLS: usize = 4;
 
 /// Time integrators.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
     /// Symplectic: velocity Verlet (leapfrog form) for x, v; kick–rotate–kick for the angular
@@ -187,6 +187,11 @@ struct BodyChunkStats {
     wall_ratio: f64,
     wall_body: u32,
     wall_contacts: u32,
+    /// Σ |net force| over the chunk's bodies, N.
+    net_force: f64,
+    /// Σ |contact force| over the chunk's contacts (a pair at both bodies), N, and their count.
+    contact_force: f64,
+    contact_count: u32,
 }
 
 /// Per-step figures.
@@ -204,6 +209,10 @@ pub struct StepReport {
     pub wall_contacts: u32,
     /// Force of the particles on each wall, N.
     pub wall_force_n: [Vec3; MAX_WALLS],
+    /// Mean |net force| on a body over the mean |contact force| (0 without contacts): the
+    /// quasi-static criterion of granular mechanics (a bed in equilibrium has ≈ 0).
+    #[serde(default)]
+    pub unbalanced_force_ratio: f64,
 }
 
 /// The whole simulation.
@@ -385,6 +394,58 @@ impl Sim {
     /// Moves a wall (the piston); its velocity is what the contacts see.
     pub fn set_wall(&mut self, i: usize, wall: Wall) {
         self.walls[i] = wall;
+    }
+
+    /// Adds a wall (the piston of a loaded bed) and returns its index; its contacts start
+    /// without tangential history.
+    pub fn add_wall(&mut self, wall: Wall) -> Result<usize> {
+        let nw = self.walls.len();
+        if nw >= MAX_WALLS {
+            return Err(Error::Internal(format!("more than {MAX_WALLS} walls")));
+        }
+        if self.features.wall_tangential_history {
+            // Re-lay the springs out for one more wall: slot (capsule, wall, end).
+            let caps = self.caps.len();
+            let mut h = vec![Vec3::zeros(); 2 * caps * (nw + 1)];
+            for s in 0..caps {
+                for w in 0..nw {
+                    for end in 0..2 {
+                        h[(s * (nw + 1) + w) * 2 + end] = self.wall_hist[(s * nw + w) * 2 + end];
+                    }
+                }
+            }
+            self.wall_hist = h;
+        }
+        self.walls.push(wall);
+        Ok(nw)
+    }
+
+    /// Changes the time step (the load phase stiffens the contacts). Adams–Bashforth
+    /// restarts its history (its coefficients assume a constant step); leapfrog carries on.
+    pub fn set_time_step(&mut self, dt_s: f64) {
+        if dt_s == self.params.dt_s {
+            return;
+        }
+        self.params.dt_s = dt_s;
+        for b in &mut self.bodies {
+            b.ab3.order = 0;
+        }
+    }
+
+    /// Changes the contact stiffness (kn, kt), keeping every tangential spring's force: the
+    /// spring lengths scale by kt_old/kt_new. The caller keeps the step stable
+    /// ([`Sim::set_time_step`]).
+    pub fn set_stiffness(&mut self, kn_n_per_m: f64, kt_n_per_m: f64) {
+        let old = self.params.law.kt_n_per_m;
+        if old > 0.0 && kt_n_per_m > 0.0 {
+            let s = old / kt_n_per_m;
+            for h in self.nl.history.iter_mut().chain(self.wall_hist.iter_mut()) {
+                *h *= s;
+            }
+        }
+        self.params.law.kn_n_per_m = kn_n_per_m;
+        self.params.law.kt_n_per_m = kt_n_per_m;
+        self.coef = LawCoefficients::new(&self.params.law);
     }
 
     /// Adds a body; `v`, `w` are at the current time. Returns its index. Non-finite inputs or a
@@ -666,6 +727,7 @@ impl Sim {
         let mut disp2: f64 = 0.0;
         let mut bad = 0u32;
         let mut wall_body = 0u32;
+        let (mut net, mut contact, mut contact_n) = (0.0f64, 0.0f64, 0u64);
         for s in &self.bstats {
             rep.kinetic_j += s.ke;
             rep.potential_j += s.pe;
@@ -683,6 +745,13 @@ impl Sim {
                 wall_body = s.wall_body;
             }
             rep.wall_contacts += s.wall_contacts;
+            net += s.net_force;
+            contact += s.contact_force;
+            contact_n += s.contact_count as u64;
+        }
+        if contact_n > 0 && contact > 0.0 {
+            rep.unbalanced_force_ratio =
+                (net / self.kin.len().max(1) as f64) / (contact / contact_n as f64);
         }
         if bad != 0 {
             return Err(self.blowup(format!(
@@ -924,6 +993,11 @@ impl BodyCtx<'_> {
                     f += o.f;
                     t += o.tj;
                 }
+                let fm = o.f.norm();
+                if fm > 0.0 {
+                    st.contact_force += fm;
+                    st.contact_count += 1;
+                }
             }
             let tmpl = &self.templates[bd.template as usize];
             let nc = tmpl.capsules.len();
@@ -955,6 +1029,8 @@ impl BodyCtx<'_> {
                         st.wall_force[w] -= fp;
                         st.wall_work += fp.dot(&wall.velocity()) * dt;
                         st.wall_contacts += 1;
+                        st.contact_force += fp.norm();
+                        st.contact_count += 1;
                         let ratio = hit.overlap / (2.0 * cap.radius);
                         if ratio > st.wall_ratio {
                             st.wall_ratio = ratio;
@@ -965,6 +1041,7 @@ impl BodyCtx<'_> {
             }
             let m = kb.m;
             f += self.g * m;
+            st.net_force += f.norm();
             st.pe -= m * self.g.dot(&kb.x);
             match self.integrator {
                 Integrator::Verlet => {

@@ -20,7 +20,7 @@ pub struct PackingAnalysis {
     pub porosity: f64,
     /// Porosity at least one particle length from the walls and the bed top (NaN for beds
     /// too small to have such a region; the permeability then uses `porosity`).
-    pub porosity_core: f64,
+    pub porosity_interior: f64,
     /// Mean particle–particle contacts per body (each contact counted for both bodies).
     pub coordination: f64,
     /// Bodies whose centre is at least one bounding radius inside every wall and the bed top.
@@ -173,9 +173,9 @@ pub fn analyse(packing: &Packing, sphericity: f64) -> PackingAnalysis {
         .iter()
         .map(|t| t.length_m)
         .fold(0.0, f64::max);
-    let porosity_core = central_porosity(packing, length);
-    let eps = if porosity_core.is_finite() {
-        porosity_core
+    let porosity_interior = central_porosity(packing, length);
+    let eps = if porosity_interior.is_finite() {
+        porosity_interior
     } else {
         packing.stats.porosity
     };
@@ -189,7 +189,7 @@ pub fn analyse(packing: &Packing, sphericity: f64) -> PackingAnalysis {
         particle_contacts,
         wall_contacts: packing.contacts.len() - particle_contacts,
         porosity: packing.stats.porosity,
-        porosity_core,
+        porosity_interior,
         coordination: coordination_number(n, particle_contacts),
         core_bodies: core.iter().filter(|c| **c).count(),
         forces: force_distribution(&particle_fn),

@@ -90,6 +90,7 @@ pub fn validate_from_lammps(
             body_volume_mm3: deck.body_volume_mm3,
             preset: BridgePreset::of(deck.fidelity),
             count: deck.bodies.len(),
+            load_model: super::validate::LoadModel::Linear,
             analysis,
             verdict,
             packing: imported.packing,

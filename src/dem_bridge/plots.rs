@@ -88,8 +88,8 @@ pub fn figures(packing: &Packing, a: &PackingAnalysis) -> Result<Vec<(&'static s
     let (z, eps) = porosity_profile(packing, d_eq / 2.0);
     let fig = Figure::new(
         format!(
-            "Porosity over height (whole {:.3}, core {:.3})",
-            a.porosity, a.porosity_core
+            "Porosity over height (whole {:.3}, interior {:.3})",
+            a.porosity, a.porosity_interior
         ),
         "height above the floor, mm",
         "porosity ε",

@@ -4,6 +4,7 @@ use super::analysis::{PackingAnalysis, analyse};
 use super::sintered::{AnisotropicScale, SinteredShape, sinter};
 use super::verdict::{StrengthProfile, Verdict, judge};
 use crate::dem::scene::{BodySpec, Progress, RunOptions};
+use crate::dem::scene::{ContainerDiameter, LoadSection};
 use crate::dem::{self, BodyTemplate, Packing, SceneConfig, SceneKind};
 use crate::error::{Error, Result};
 use crate::geometry::{Capsule, Resolution, Shape, measure};
@@ -80,6 +81,36 @@ pub enum BodySource {
     },
 }
 
+/// How the packing is brought to the design load.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum LoadModel {
+    /// A piston presses the finished bed to the design pressure and holds it until the bed is
+    /// at rest; the verdict reads the elastic contact forces of that state.
+    Piston,
+    /// The scene's own load (a pour's weight, the compression's piston force) scaled in
+    /// proportion to the design load: a screening estimate that ignores rearrangement.
+    Linear,
+}
+
+impl LoadModel {
+    /// The default of a preset: `fast` screens with the linear estimate, `standard` and
+    /// `paper` load the bed.
+    pub fn default_for(f: dem::Fidelity) -> LoadModel {
+        match f {
+            dem::Fidelity::Fast => LoadModel::Linear,
+            _ => LoadModel::Piston,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            LoadModel::Piston => "piston",
+            LoadModel::Linear => "linear",
+        }
+    }
+}
+
 /// A validation request.
 #[derive(Clone, Debug)]
 pub struct ValidateRequest {
@@ -93,6 +124,8 @@ pub struct ValidateRequest {
     pub threads: Option<usize>,
     pub seed: u64,
     pub design_load_kpa: f64,
+    /// How the design load reaches the packing.
+    pub load_model: LoadModel,
     pub strength: StrengthProfile,
     pub powder_bed: bool,
     pub resolution: Resolution,
@@ -107,6 +140,8 @@ pub struct Validation {
     pub body_volume_mm3: f64,
     pub preset: BridgePreset,
     pub count: usize,
+    /// How the design load reached the packing.
+    pub load_model: LoadModel,
     pub analysis: PackingAnalysis,
     pub verdict: Verdict,
     #[serde(skip)]
@@ -155,6 +190,7 @@ pub fn validate(
         body_volume_mm3: p.body_volume_mm3,
         preset: p.preset,
         count: p.count,
+        load_model: req.load_model,
         analysis,
         verdict,
         packing: p.packing,
@@ -226,10 +262,10 @@ pub fn prepare(req: &ValidateRequest) -> Result<PreparedScene> {
     cfg.particles.density_kg_per_m3 = req.strength.sintered_density_kg_per_m3;
     cfg.contact.kn_n_per_m *= density_ratio;
     cfg.contact.kt_n_per_m *= density_ratio;
-    if let Some(c) = cfg.compress.as_mut() {
+    if let Some(c) = cfg.compress_mut() {
         c.target_force_n *= density_ratio;
     }
-    req.fidelity.apply(&mut cfg);
+    cfg.apply_preset(req.fidelity);
     let v_body_m3 = template.volume_m3;
     let phi = expected_solid_fraction(metrics.convexity);
     // Without a profile the compression cylinder is the preset's (whatever the count): the
@@ -238,45 +274,36 @@ pub fn prepare(req: &ValidateRequest) -> Result<PreparedScene> {
     if req.scene == SceneKind::Compress && req.profile.is_none() {
         let d_eq = (6.0 * v_body_m3 / std::f64::consts::PI).cbrt();
         let d = preset.compress_diameter_m(template.length_m, d_eq);
-        let spec_d = match (
-            cfg.container.diameter_mm,
-            cfg.container.diameter_particle_lengths,
-        ) {
-            (Some(dm), _) => dm * 1e-3,
-            (None, Some(f)) => f * template.length_m,
-            _ => d,
-        };
-        if let Some(c) = cfg.compress.as_mut() {
+        let spec_d = cfg.container.diameter.diameter_m(template.length_m);
+        if let Some(c) = cfg.compress_mut() {
             c.target_force_n *= (d / spec_d).powi(2);
         }
-        cfg.container.diameter_mm = Some(d * 1e3);
-        cfg.container.diameter_particle_lengths = None;
+        cfg.container.diameter = ContainerDiameter::Mm(d * 1e3);
     }
+    let d_container = cfg.container.diameter.diameter_m(template.length_m);
     let count = match (req.count, req.scene) {
         (Some(n), _) => n,
         (None, SceneKind::Pour) => {
-            let r = cfg.container.diameter_mm.unwrap_or(100.0) / 2.0 * 1e-3;
+            let r = d_container / 2.0;
             let v = std::f64::consts::PI * r * r * preset.pour_bed_mm * 1e-3;
             ((phi * v / v_body_m3).ceil() as usize).max(20)
         }
         (None, SceneKind::Compress) => {
-            let d = match (
-                cfg.container.diameter_mm,
-                cfg.container.diameter_particle_lengths,
-            ) {
-                (Some(d), _) => d * 1e-3,
-                (None, Some(k)) => k * template.length_m,
-                _ => 10.0 * template.length_m,
-            };
+            let d = d_container;
             let v = std::f64::consts::PI * d * d / 4.0 * preset.compress_height_diameters * d;
             ((phi * v / v_body_m3).ceil() as usize).max(20)
         }
     };
     if req.profile.is_none() {
-        if let Some(c) = cfg.compress.as_mut() {
+        if let Some(c) = cfg.compress_mut() {
             c.settle_time_factor = preset.compress_settle_factor;
             c.lattice_gap_dp = preset.compress_lattice_gap_dp;
         }
+    }
+    // The design load: pressed on the bed by a piston at rest (issue 12), or the scene's own
+    // load scaled linearly by the verdict (the `fast` estimate). A profile's own [load] stays.
+    if req.load_model == LoadModel::Piston && cfg.load.is_none() {
+        cfg.load = Some(LoadSection::pressure(req.design_load_kpa));
     }
     cfg.validate("scene")?;
     Ok(PreparedScene {

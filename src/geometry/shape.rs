@@ -14,7 +14,7 @@ use std::fmt;
 use std::str::FromStr;
 
 /// The kinds of aggregate aggfab builds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum ShapeKind {
     /// One capsule with AR 1.

@@ -9,5 +9,5 @@ pub mod scene;
 pub mod stages;
 
 pub use plan::{StageId, plan};
-pub use run::{RunOptions, RunSummary, run_scene};
+pub use run::{Observer, RunOptions, RunSummary, run_scene};
 pub use scene::{Fidelity, Goal, Scene};

@@ -176,7 +176,7 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
             let vd = &v.value.verdict;
             let mut sec = Section::new("Stress heterogeneity and verdict")
                 .push(kv(&[
-                    ("core porosity", cell(a.get("porosity_core"), 4)),
+                    ("interior porosity", cell(a.get("porosity_interior"), 4)),
                     ("coordination number", cell(a.get("coordination"), 2)),
                     ("P(f) type", cell(a.pointer("/forces/dist_type"), 0)),
                     ("tail exponent k (95 % CI)", format!("{} [{}]", cell(a.pointer("/forces/k_tail"), 3), cell(a.pointer("/forces/k_tail_ci"), 3))),

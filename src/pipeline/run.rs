@@ -9,10 +9,21 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
+/// What a run reports while it works (the library draws nothing itself; the CLI's observer
+/// prints stage lines and a progress bar).
+pub trait Observer: Send + Sync {
+    fn stage_started(&self, _stage: StageId) {}
+    fn stage_finished(&self, _stage: StageId, _reused: bool, _wall_s: f64) {}
+    fn stage_failed(&self, _stage: StageId) {}
+    /// Progress of the DEM inside the pack stage.
+    fn dem_progress(&self, _progress: &crate::dem::scene::Progress) {}
+}
+
 /// How to run a scene.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct RunOptions {
     /// Where outputs and the stage cache go (created if missing).
     pub out_dir: PathBuf,
@@ -20,8 +31,19 @@ pub struct RunOptions {
     pub force: bool,
     /// Overrides the scene's fidelity.
     pub fidelity: Option<Fidelity>,
-    /// Show a progress line per stage on stderr.
-    pub progress: bool,
+    /// Who hears about the run's progress (None: nobody).
+    pub observer: Option<Arc<dyn Observer>>,
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("out_dir", &self.out_dir)
+            .field("force", &self.force)
+            .field("fidelity", &self.fidelity)
+            .field("observer", &self.observer.is_some())
+            .finish()
+    }
 }
 
 /// What `aggfab run` prints.
@@ -109,25 +131,22 @@ impl Runner<'_> {
         F: FnOnce(&Path) -> Result<T>,
     {
         let t0 = Instant::now();
-        if self.opts.progress {
-            eprint!("aggfab run: {:<10} ...", id.name());
+        let obs = self.opts.observer.clone();
+        if let Some(o) = &obs {
+            o.stage_started(id);
         }
         let result = cache::cached(&self.opts.out_dir, id.name(), key, self.opts.force, compute);
         let done = match result {
             Ok(c) => c,
             Err(e) => {
-                if self.opts.progress {
-                    eprintln!(" failed");
+                if let Some(o) = &obs {
+                    o.stage_failed(id);
                 }
                 return Err(e);
             }
         };
-        if self.opts.progress {
-            eprintln!(
-                " {} ({:.1} s)",
-                if done.reused { "reused" } else { "done" },
-                t0.elapsed().as_secs_f64()
-            );
+        if let Some(o) = &obs {
+            o.stage_finished(id, done.reused, t0.elapsed().as_secs_f64());
         }
         if done.reused {
             self.summary.stages_reused.push(id);

@@ -78,41 +78,8 @@ impl FromStr for Goal {
     }
 }
 
-/// Coherent speed/accuracy presets across stages (the measured trade of each stage is in its
-/// docs; the report states which preset ran).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Fidelity {
-    Fast,
-    Standard,
-    Paper,
-}
-
-impl Fidelity {
-    pub fn name(self) -> &'static str {
-        match self {
-            Fidelity::Fast => "fast",
-            Fidelity::Standard => "standard",
-            Fidelity::Paper => "paper",
-        }
-    }
-}
-
-impl FromStr for Fidelity {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Fidelity> {
-        match s {
-            "fast" => Ok(Fidelity::Fast),
-            "standard" => Ok(Fidelity::Standard),
-            "paper" => Ok(Fidelity::Paper),
-            _ => Err(Error::input(
-                "fidelity",
-                format!("unknown fidelity '{s}'"),
-                "use fast, standard or paper",
-            )),
-        }
-    }
-}
+/// The speed/accuracy preset shared by every stage ([`crate::fidelity`]).
+pub use crate::fidelity::Fidelity;
 
 /// The part: a built-in shape with its parameters, or an STL file.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]

@@ -5,7 +5,7 @@
 
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, pack};
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, pack};
 use aggfab::dem_bridge::verdict::study_strength;
 use aggfab::geometry::{Resolution, ShapeKind, ShapeRequest, resolve};
 use std::path::Path;
@@ -41,6 +41,7 @@ fn pour_porosity(profile: &Path, ar: f64, seed: u64) -> (f64, f64) {
         fidelity: Fidelity::Fast,
         threads: Some(1),
         seed,
+        load_model: LoadModel::Linear,
         design_load_kpa: 700.0,
         strength: study_strength(),
         powder_bed: false,

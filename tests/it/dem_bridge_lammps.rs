@@ -10,7 +10,7 @@ use aggfab::dem_bridge::lammps::{
     write_deck,
 };
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, pack, prepare};
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, pack, prepare};
 use aggfab::dem_bridge::verdict::study_strength;
 use aggfab::geometry::{self, Capsule, Resolution, ShapeKind, ShapeRequest};
 use std::f64::consts::PI;
@@ -59,6 +59,7 @@ fn request(shape: geometry::Shape, count: usize, profile: &str, seed: u64) -> Va
         threads: None,
         seed,
         design_load_kpa: 700.0,
+        load_model: LoadModel::Linear,
         strength: study_strength(),
         powder_bed: false,
         resolution: Resolution::Standard,

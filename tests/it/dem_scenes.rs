@@ -29,8 +29,11 @@ fn embedded_profiles_carry_the_spec_values() {
         (1e4, 5e3, 0.35, 0.3, 0.35, 0.1)
     );
     assert_eq!(p.time.dt_s, Some(1e-5));
-    assert_eq!(p.container.diameter_mm, Some(100.0));
-    let pour = p.pour.unwrap();
+    assert_eq!(
+        p.container.diameter,
+        aggfab::dem::scene::ContainerDiameter::Mm(100.0)
+    );
+    let pour = p.pour().unwrap();
     assert_eq!(
         (
             pour.insertion_height_mm,
@@ -55,7 +58,7 @@ fn embedded_profiles_carry_the_spec_values() {
     );
     assert_eq!(c.time.dt_s, Some(2e-6));
     assert_eq!(c.particles.polydispersity, 0.2);
-    let cc = c.compress.unwrap();
+    let cc = c.compress().unwrap();
     assert_eq!(
         (
             cc.lattice_gap_dp,
@@ -78,8 +81,8 @@ fn embedded_profiles_carry_the_spec_values() {
     let auto =
         SceneConfig::parse("[time]\ndt_s = \"auto\"\n", "a.toml", Some(SceneKind::Pour)).unwrap();
     assert_eq!(auto.time.dt_s, None);
-    assert_eq!(Fidelity::Standard.applied(&p_spec()).time.dt_s, None);
-    assert_eq!(Fidelity::Paper.applied(&p_spec()), p_spec());
+    assert_eq!(p_spec().with_preset(Fidelity::Standard).time.dt_s, None);
+    assert_eq!(p_spec().with_preset(Fidelity::Paper), p_spec());
 }
 
 fn p_spec() -> SceneConfig {
@@ -149,7 +152,9 @@ fn small_pour_settles_into_a_random_packing() {
     // ε ≈ 0.36–0.45 (SPEC §4); next to the wall of a narrow cylinder (D/dp ≈ 5.4) the core is
     // looser, so the whole bed is checked against 0.38–0.55.
     let text = "[scene]\nkind = \"pour\"\n[container]\ndiameter_mm = 60.0\n[pour]\ninsertion_height_mm = 400.0\nsettle_max_s = 0.6\n";
-    let cfg = Fidelity::Standard.applied(&SceneConfig::parse(text, "test", None).unwrap());
+    let cfg = SceneConfig::parse(text, "test", None)
+        .unwrap()
+        .with_preset(Fidelity::Standard);
     let t = template(ShapeKind::Sphere, 1.0, 11.19);
     let p = run_scene(
         &cfg,
@@ -182,7 +187,10 @@ fn small_pour_settles_into_a_random_packing() {
 #[test]
 fn compression_reaches_the_piston_force_with_small_overlaps() {
     // 120 polydisperse spheres of dp 5 mm (SPEC compression parameters) in a 10 L cylinder,
-    // settle shortened, target 20 N: the piston stops at ≥ 20 N and overlaps stay < 0.05 dp.
+    // settle shortened, target 20 N: the piston holds 20 N (within the servo's 2 %) until the
+    // bed is at rest, overlaps stay < 0.05 dp, and at rest the floor carries the piston force
+    // plus the bed's weight (the wall is frictionless in this scene: μ_wall = 0, so nothing
+    // else can carry load; force balance to 0.5 %).
     let text = "[scene]\nkind = \"compress\"\n[compress]\nsettle_time_factor = 1.0\ntarget_force_n = 20.0\n";
     let cfg = SceneConfig::parse(text, "test", None).unwrap();
     let t = template(ShapeKind::Sphere, 1.0, 5.0);
@@ -196,10 +204,14 @@ fn compression_reaches_the_piston_force_with_small_overlaps() {
     )
     .unwrap();
     let s = &p.stats;
+    let f = p.container.piston_force_n.unwrap();
+    assert!((f - 20.0).abs() <= 0.02 * 20.0, "{:?}", p.container);
+    assert!(s.settled, "{}", s.stop_reason);
+    let weight: f64 = p.bodies.iter().map(|b| b.mass_kg).sum::<f64>() * 9.81;
+    let floor = p.container.floor_force_n;
     assert!(
-        p.container.piston_force_n.unwrap() >= 20.0,
-        "{:?}",
-        p.container
+        (floor - (f + weight)).abs() <= 5e-3 * (f + weight),
+        "floor {floor} N against piston {f} N + weight {weight} N"
     );
     assert!(
         s.max_overlap_dp_run < 0.05,

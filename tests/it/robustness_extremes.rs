@@ -371,8 +371,7 @@ fn bounce(law: ContactLaw, dt: f64) -> f64 {
 /// The time-step limit of a scene whose lightest body is `t`, from the library's own check.
 fn dt_limit_s(law: ContactLaw, t: &BodyTemplate, integrator: Integrator) -> f64 {
     let mut cfg = SceneConfig::spec(SceneKind::Pour);
-    cfg.contact.eta_n = Some(law.eta_n);
-    cfg.contact.restitution = None;
+    cfg.contact.damping = aggfab::dem::scene::Damping::EtaN(law.eta_n);
     cfg.contact.kn_n_per_m = law.kn_n_per_m;
     cfg.particles.polydispersity = 0.0;
     cfg.time.integrator = integrator;

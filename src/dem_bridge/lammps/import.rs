@@ -19,7 +19,7 @@
 use super::deck::{
     ATOMS_DUMP, Deck, LOG_FILE, MANIFEST_FILE, MANIFEST_VERSION, PAIRS_DUMP, SCENE_FILE,
 };
-use crate::dem::packing::{self, BodyRecord, ContactRecord, Container, RunStats, WorldCapsule};
+use crate::dem::packing::{self, BodyRecord, ContactRecord, Container, RunFigures, WorldCapsule};
 use crate::dem::{Packing, Quat, SceneKind, Vec3};
 use crate::error::{Error, Result};
 use nalgebra::Matrix3;
@@ -662,39 +662,17 @@ fn build_packing(
         SceneKind::Compress => piston_z,
         SceneKind::Pour => packing::bed_top_m(&bodies),
     };
-    let trim = cfg.output.core_trim_mm * 1e-3;
-    let porosity = packing::porosity_between(&deck.templates, &bodies, rc, 0.0, top);
-    let porosity_core = packing::porosity_between(&deck.templates, &bodies, rc, trim, top - trim);
     let n = bodies.len();
-    let mut max_overlap: f64 = 0.0;
-    for c in contacts.iter() {
-        let dp = |b: usize| {
-            2.0 * bodies[b]
-                .capsules
-                .iter()
-                .map(|k| k.radius_m)
-                .fold(f64::INFINITY, f64::min)
-        };
-        let d = dp(c.body_i as usize).min(c.body_j.map_or(f64::INFINITY, |j| dp(j as usize)));
-        max_overlap = max_overlap.max(c.overlap_m / d);
-    }
     let mut warnings = deck.warnings.clone();
     if kind == SceneKind::Compress && !settled {
         warnings.push("the LAMMPS piston did not reach the target force".to_string());
     }
-    let law = cfg.law();
-    let stats = RunStats {
-        bodies: n,
-        capsules: bodies.iter().map(|b| b.capsules.len()).sum(),
+    let run = RunFigures {
         steps,
         simulated_s: time_s,
         wall_s: loop_s,
-        body_steps_per_s: if loop_s > 0.0 {
-            n as f64 * steps as f64 / loop_s
-        } else {
-            0.0
-        },
-        capsule_steps_per_s: 0.0,
+        body_steps: n as u64 * steps,
+        capsule_steps: 0,
         threads: ranks,
         seed: deck.plan.seed,
         dt_s: deck.plan.dt_s,
@@ -702,28 +680,13 @@ fn build_packing(
         dt_stable_max_s: 0.0,
         integrator: "lammps rigid/small".to_string(),
         fidelity: deck.fidelity.name().to_string(),
-        restitution_spec: law.restitution_spec(),
-        restitution_effective: law.restitution_effective(),
-        porosity,
-        porosity_core: if porosity_core.is_finite() {
-            porosity_core
-        } else {
-            0.0
-        },
-        bed_height_m: top,
-        max_overlap_dp: max_overlap,
-        max_overlap_dp_run: max_overlap,
         kinetic_energy_j: ke_body * n as f64,
-        kinetic_energy_per_body_j: ke_body,
-        contacts: capsule_contacts,
-        wall_contacts,
-        coordination: 2.0 * capsule_contacts as f64 / n.max(1) as f64,
+        max_overlap_dp_run: None,
         neighbor_builds: 0,
         settled,
         stop_reason: format!("LAMMPS run of {} steps ({} ranks)", steps, ranks),
         features: None,
         memory_bytes: 0,
-        memory_bytes_per_body: 0.0,
         warnings,
     };
     let container = Container {
@@ -748,14 +711,15 @@ fn build_packing(
         lammps_loop_s: loop_s,
         settled,
     };
-    let packing = Packing {
-        templates: deck.templates.clone(),
+    let packing = Packing::assemble(
+        deck.templates.clone(),
         bodies,
-        container,
         contacts,
-        stats,
-        scene: deck.scene.clone(),
-    };
+        container,
+        deck.scene.clone(),
+        top,
+        run,
+    );
     Ok(Imported {
         deck,
         packing,

@@ -14,8 +14,7 @@
 //!   batch times are aggfab's to the step.
 
 // The insertions are dem::scene's own (its batch draws and random streams), so the deck's bodies are aggfab's.
-use crate::dem::scene::{BodySpec, SceneRun, time_step};
-use crate::dem::scene::{pick_template, pour_batch, rng_for, uniform};
+use crate::dem::scene::{self, BodySpec, SceneRun, lattice_fill, pour_batch, time_step};
 use crate::dem::{Fidelity, Quat, SceneConfig, SceneKind, Vec3};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -108,11 +107,16 @@ pub fn plan_scene(
         Some(dt) => dt,
         None => time_step(cfg, spec)?.dt_s,
     };
-    let poly = cfg.particles.polydispersity;
     let g = cfg.time.gravity_m_per_s2;
-    match cfg.kind() {
-        SceneKind::Pour => {
-            let p = cfg.pour.clone().expect("validated pour scene");
+    if cfg.load.is_some() {
+        return Err(Error::input(
+            "[load]",
+            "the LAMMPS deck does not replay the design-load piston of a pour",
+            "write the deck without a [load] (aggfab validate --load-model linear), and judge the design load by linear scaling",
+        ));
+    }
+    match &cfg.protocol {
+        scene::Protocol::Pour(p) => {
             let grid = p.batch_grid as usize;
             let mut bodies: Vec<Insertion> = Vec::with_capacity(spec.count);
             let mut batches = Vec::new();
@@ -167,63 +171,24 @@ pub fn plan_scene(
                 },
             })
         }
-        SceneKind::Compress => {
-            let c = cfg.compress.clone().expect("validated compress scene");
-            let mut rng = rng_for(seed, u64::MAX);
-            let len = spec
-                .templates
-                .iter()
-                .map(|t| t.length_m)
-                .fold(0.0, f64::max)
-                * (1.0 + poly);
-            let dp = spec
-                .templates
-                .iter()
-                .map(|t| t.dp_min_m)
-                .fold(f64::INFINITY, f64::min);
-            let a = len + c.lattice_gap_dp * dp;
-            let m = (rc / a).ceil() as i64 + 1;
-            let mut layer = Vec::new();
-            for j in -m..=m {
-                for i in -m..=m {
-                    let (x, y) = (i as f64 * a, j as f64 * a);
-                    if (x * x + y * y).sqrt() + 0.5 * len + 0.25 * c.lattice_gap_dp * dp <= rc {
-                        layer.push((x, y));
-                    }
-                }
-            }
-            if layer.is_empty() {
-                return Err(Error::input(
-                    "[container]",
-                    "no lattice site fits in the cylinder",
-                    "make the container wider",
-                ));
-            }
-            let mut bodies = Vec::with_capacity(spec.count);
-            let mut top: f64 = 0.0;
-            for k in 0..spec.count {
-                let (x, y) = layer[k % layer.len()];
-                let z = 0.5 * a + (k / layer.len()) as f64 * a;
-                top = top.max(z + 0.5 * len);
-                let tpl = pick_template(spec, uniform(&mut rng));
-                let scale = 1.0 + poly * (2.0 * uniform(&mut rng) - 1.0);
-                let q = Quat::uniform(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
-                let vm = c.speed_max_m_per_s;
-                let v = Vec3::new(
-                    vm * (2.0 * uniform(&mut rng) - 1.0),
-                    vm * (2.0 * uniform(&mut rng) - 1.0),
-                    vm * (2.0 * uniform(&mut rng) - 1.0),
-                );
-                bodies.push(Insertion {
+        scene::Protocol::Compress(c) => {
+            let dp = spec.dp_min_m();
+            let len = spec.length_max_m() * (1.0 + cfg.particles.polydispersity);
+            let fill = lattice_fill(cfg, spec, seed, rc)?;
+            let top = fill.top_m;
+            let bodies: Vec<Insertion> = fill
+                .draws
+                .into_iter()
+                .map(|d| Insertion {
                     step: 0,
                     time_s: 0.0,
-                    template: tpl as u32,
-                    scale,
-                    position_m: Vec3::new(x, y, z),
-                    orientation: orientation_of(spec, tpl, q),
-                    velocity_m_per_s: v,
-                });
-            }
+                    template: d.template as u32,
+                    scale: d.scale,
+                    position_m: d.position_m,
+                    orientation: orientation_of(spec, d.template, d.orientation),
+                    velocity_m_per_s: d.velocity_m_per_s,
+                })
+                .collect();
             let gg = g.max(1e-9);
             let settle_until = c.settle_time_factor * (2.0 * top / gg).sqrt();
             let (s_settle, _) = step_when(0, 0.0, dt, |t| t >= settle_until);

@@ -63,6 +63,7 @@ pub(super) fn validate_request(scene: &Scene, sinter: &SinterResult) -> Result<V
         threads: scene.packing.threads,
         seed: scene.packing.seed.unwrap_or(1),
         design_load_kpa: scene.verdict.design_load_kpa.unwrap_or(1.0),
+        load_model: crate::dem_bridge::validate::LoadModel::default_for(p.dem),
         strength: strength_of(scene)?,
         powder_bed: scene.furnace.powder_bed,
         resolution: p.geometry,
@@ -83,21 +84,21 @@ pub(super) fn pack_stage(
         req.count,
         req.fidelity,
         req.seed,
-        req.threads,
+        // Not the thread count: results are bit-identical for any (tests/it/dem_physics.rs).
+        req.load_model,
+        // The piston presses the design load into the packing; a linear model leaves it out.
+        (req.load_model == crate::dem_bridge::validate::LoadModel::Piston)
+            .then_some(req.design_load_kpa),
         req.strength.sintered_density_kg_per_m3,
     );
-    let show = runner.opts.progress;
+    let observer = runner.opts.observer.clone();
     let done = runner.stage(StageId::Pack, &key, |dir| {
-        // The packing is nearly all of a run's time: a bar under the stage line while it runs.
-        let packed = if show {
-            eprintln!();
-            let bar = crate::dem::progress::DemBar::new(true);
-            let mut progress = bar.callback();
-            let packed = pack(&req, Some(&mut progress));
-            bar.finish();
-            packed?
-        } else {
-            pack(&req, None)?
+        let packed = match &observer {
+            Some(o) => {
+                let mut progress = |p: &crate::dem::scene::Progress| o.dem_progress(p);
+                pack(&req, Some(&mut progress))?
+            }
+            None => pack(&req, None)?,
         };
         let json = serde_json::to_vec(&packed.packing)
             .map_err(|e| Error::Internal(format!("encoding the packing: {e}")))?;

@@ -88,7 +88,7 @@ pub(super) fn verdict_stage(
             "design_load_kpa": design,
             "stress_q999_mpa": v.get("stress_q999_mpa"),
             "strength_mpa": v.get("strength_mpa"),
-            "porosity_core": a.get("porosity_core"),
+            "porosity_interior": a.get("porosity_interior"),
             "k_tail": a.pointer("/forces/k_tail"),
             "dist_type": a.pointer("/forces/dist_type"),
             "max_stress_ratio": v.get("max_stress_ratio"),
