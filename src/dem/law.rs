@@ -18,6 +18,7 @@
 //!
 //! Walls are bodies of infinite mass: the same law with `m_ij = m_i` and the wall friction.
 
+use super::Vec3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -202,6 +203,40 @@ impl LawCoefficients {
             mu_wall: law.mu_wall,
         }
     }
+}
+
+/// The tangential law: rotates the spring into the tangent plane (keeping its length), adds
+/// `vt·dt`, and caps the force at `cap` (Coulomb), resetting the spring to the sliding value.
+#[inline(always)]
+pub(crate) fn tangential_force(
+    h: &mut Vec3,
+    n: &Vec3,
+    vt: &Vec3,
+    kt_half: f64,
+    ct_sqm: f64,
+    cap: f64,
+    dt: f64,
+) -> Vec3 {
+    let hn = h.dot(n);
+    if hn != 0.0 {
+        let old = h.norm_squared();
+        *h -= n * hn;
+        let new = h.norm_squared();
+        if new > 0.0 {
+            *h *= (old / new).sqrt();
+        }
+    }
+    *h += vt * dt;
+    let mut ft = -(*h * kt_half + vt * ct_sqm);
+    let fm2 = ft.norm_squared();
+    if fm2 > cap * cap {
+        let fm = fm2.sqrt();
+        ft *= cap / fm;
+        if kt_half > 0.0 {
+            *h = -(ft + vt * ct_sqm) / kt_half;
+        }
+    }
+    ft
 }
 
 #[cfg(test)]

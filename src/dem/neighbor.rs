@@ -5,8 +5,10 @@
 //! The list is rebuilt only when some capsule end point has moved more than `skin/2` since the
 //! last build: then no pair outside the list can have come into contact. Building is O(N):
 //! counting sort of capsules into cells of size ≥ the largest bounding diameter plus the skin,
-//! and a 27-cell search per capsule. Pairs are kept sorted by `(i, j)`, which makes the force
-//! sums independent of when the list was built, of its skin, and of the thread count.
+//! and a 27-cell search per capsule. Pairs are kept sorted by body pair, then capsule pair
+//! `(i, j)`, which makes the force sums independent of when the list was built, of its skin,
+//! and of the thread count, and puts the capsule pairs of one body pair side by side for the
+//! merge into physical contacts.
 
 use super::Vec3;
 use super::segment::closest_parameters;
@@ -25,6 +27,12 @@ pub struct CapsuleWorld {
     pub point: bool,
 }
 
+/// The order of the list: body pair, then capsule pair.
+#[inline]
+fn order_key(caps: &[CapsuleWorld], (i, j): (u32, u32)) -> (u32, u32, u32, u32) {
+    (caps[i as usize].body, caps[j as usize].body, i, j)
+}
+
 /// The list and its per-body index.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
@@ -34,6 +42,9 @@ pub struct NeighborList {
     pub history: Vec<Vec3>,
     /// Per body: `entries[start[b]..start[b+1]]` are `pair << 1 | side` (side 1 = the body is j).
     pub start: Vec<u32>,
+    /// Work items of the pair pass: `pairs[chunks[c]..chunks[c+1]]`, about `chunk_pairs` each,
+    /// cut only between body pairs (so a body pair's capsule pairs are in one item).
+    pub chunks: Vec<u32>,
     pub entries: Vec<u32>,
     // Grid scratch, kept to avoid reallocation.
     cell_of: Vec<u32>,
@@ -51,6 +62,7 @@ impl NeighborList {
         n_bodies: usize,
         skin: f64,
         keep_history: bool,
+        chunk_pairs: usize,
     ) {
         self.builds += 1;
         let n = caps.len();
@@ -179,13 +191,17 @@ impl NeighborList {
             for v in per {
                 new_pairs.extend(v);
             }
+            // By body pair, then capsule pair: the capsule pairs of one body pair (merged
+            // into physical contacts) are contiguous.
+            new_pairs.par_sort_unstable_by_key(|&p| order_key(caps, p));
         }
         // Carry the springs of pairs present in both lists (both sorted).
         if keep_history {
             let mut hist = vec![Vec3::zeros(); new_pairs.len()];
             let mut k = 0usize;
             for (p, key) in new_pairs.iter().enumerate() {
-                while k < self.pairs.len() && self.pairs[k] < *key {
+                let key_o = order_key(caps, *key);
+                while k < self.pairs.len() && order_key(caps, self.pairs[k]) < key_o {
                     k += 1;
                 }
                 if k < self.pairs.len() && self.pairs[k] == *key {
@@ -197,6 +213,20 @@ impl NeighborList {
             self.history.clear();
         }
         self.pairs = new_pairs;
+        self.chunks.clear();
+        self.chunks.push(0);
+        let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
+        let mut last = 0usize;
+        for p in 1..self.pairs.len() {
+            if p - last >= chunk_pairs && body_pair(&self.pairs[p]) != body_pair(&self.pairs[p - 1])
+            {
+                self.chunks.push(p as u32);
+                last = p;
+            }
+        }
+        if !self.pairs.is_empty() {
+            self.chunks.push(self.pairs.len() as u32);
+        }
         // Per-body entries, in pair order.
         self.start.clear();
         self.start.resize(n_bodies + 1, 0);
@@ -220,11 +250,16 @@ impl NeighborList {
         }
     }
 
+    /// Number of work items of the pair pass.
+    pub fn chunk_count(&self) -> usize {
+        self.chunks.len().saturating_sub(1)
+    }
+
     /// Bytes held, for the memory report.
     pub fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
             + self.history.capacity() * 24
-            + (self.start.capacity() + self.entries.capacity()) * 4
+            + (self.start.capacity() + self.entries.capacity() + self.chunks.capacity()) * 4
             + (self.cell_of.capacity() + self.cell_start.capacity() + self.cell_items.capacity())
                 * 4
     }

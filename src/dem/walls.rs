@@ -7,9 +7,15 @@
 //! contact under its centre of mass, i.e. with no restoring torque — it rocks within ±2°
 //! forever. Two end contacts give the flat rod its statics (tested: a rod at rest carries m·g).
 //! For a capsule whose axis is not parallel to the wall only the lower cap touches, which is
-//! the closest-point contact of the pair rule.
+//! the closest-point contact of the pair rule. Cap contacts of one body that are one touch (the
+//! caps of a joint shared by several capsules, the two ends of a short capsule) are merged into
+//! one physical contact ([`crate::dem::sim::merge`]).
 
 use super::Vec3;
+use super::law::{LawCoefficients, tangential_force};
+use super::neighbor::CapsuleWorld;
+use super::sim::Kin;
+use super::sim::merge::{Candidate, MergeScratch, resolve};
 use serde::{Deserialize, Serialize};
 
 /// A wall. Units: m, m/s.
@@ -109,6 +115,190 @@ impl Wall {
                 })
             }
         }
+    }
+}
+
+/// Force on the capsule's body from a wall contact (SPEC §4's law with the wall as a body of
+/// infinite mass, `m_ij = m_i`, and the wall friction), and the contact point. `h` is the
+/// contact's tangential spring (advanced by `dt`; untouched without friction).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn wall_force(
+    hit: &WallHit,
+    cap: &CapsuleWorld,
+    kb: &Kin,
+    wall: &Wall,
+    coef: &LawCoefficients,
+    rotation: bool,
+    friction: bool,
+    dt: f64,
+    h: &mut Vec3,
+) -> (Vec3, Vec3) {
+    let cpt = hit.point(cap.radius);
+    let n = -hit.into_wall;
+    let vp = if rotation {
+        kb.v + kb.w.cross(&(cpt - kb.x))
+    } else {
+        kb.v
+    } - wall.velocity();
+    let vn = vp.dot(&n);
+    let sqm = kb.m.sqrt();
+    let fnorm = (coef.kn_half * hit.overlap - coef.cn * sqm * vn).max(0.0);
+    let mut f = n * fnorm;
+    if friction {
+        let vt = vp - n * vn;
+        f += tangential_force(
+            h,
+            &n,
+            &vt,
+            coef.kt_half,
+            coef.ct * sqm,
+            coef.mu_wall * coef.kn_half * hit.overlap,
+            dt,
+        );
+    }
+    (f, cpt)
+}
+
+/// One physical contact of a body with a wall (see [`crate::dem::sim::merge`]).
+pub(crate) struct WallContact {
+    pub hit: WallHit,
+    /// Radius of the capsule carrying it, m.
+    pub radius: f64,
+    /// Force on the body, N, and the contact point, m.
+    pub force: Vec3,
+    pub point: Vec3,
+    /// The contact's tangential spring after this evaluation.
+    pub spring: Vec3,
+}
+
+/// Reused buffers of [`body_wall_contacts`].
+#[derive(Default)]
+pub(crate) struct WallScratch {
+    hits: Vec<(usize, usize, WallHit)>,
+    cands: Vec<Candidate>,
+    winner_of: Vec<usize>,
+    merge: MergeScratch,
+}
+
+/// The physical contacts of one body (capsule slots `caps`, the real ones) with wall `w` of
+/// `nw`: every cap end within reach of the wall is a capsule contact; those of one touch are
+/// merged (the deepest carries it, all keep a copy of its spring). `hist` is the body's slice
+/// of the wall springs, `(slot·nw + w)·2 + end` (empty without friction); ends not touching
+/// drop their spring. `on` receives each physical contact.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn body_wall_contacts(
+    caps: &[CapsuleWorld],
+    wall: &Wall,
+    w: usize,
+    nw: usize,
+    hist: &mut [Vec3],
+    kb: &Kin,
+    coef: &LawCoefficients,
+    rotation: bool,
+    dt: f64,
+    s: &mut WallScratch,
+    mut on: impl FnMut(WallContact),
+) {
+    let friction = !hist.is_empty();
+    let idx = |slot: usize, end: usize| (slot * nw + w) * 2 + end;
+    s.hits.clear();
+    for (slot, cap) in caps.iter().enumerate() {
+        for (end, hit) in wall
+            .hits(&cap.a, &cap.b, cap.radius)
+            .into_iter()
+            .enumerate()
+        {
+            match hit {
+                Some(hit) => s.hits.push((slot, end, hit)),
+                None => {
+                    if friction {
+                        hist[idx(slot, end)] = Vec3::zeros();
+                    }
+                }
+            }
+        }
+    }
+    let force_of = |slot: usize, spring: Vec3, hit: &WallHit| {
+        let mut h = spring;
+        let (force, point) = wall_force(
+            hit,
+            &caps[slot],
+            kb,
+            wall,
+            coef,
+            rotation,
+            friction,
+            dt,
+            &mut h,
+        );
+        (force, point, h)
+    };
+    if s.hits.len() == 1 {
+        let (slot, end, hit) = s.hits[0];
+        let spring = if friction {
+            hist[idx(slot, end)]
+        } else {
+            Vec3::zeros()
+        };
+        let (force, point, spring) = force_of(slot, spring, &hit);
+        if friction {
+            hist[idx(slot, end)] = spring;
+        }
+        on(WallContact {
+            hit,
+            radius: caps[slot].radius,
+            force,
+            point,
+            spring,
+        });
+        return;
+    }
+    s.cands.clear();
+    s.cands
+        .extend(s.hits.iter().map(|(slot, _, hit)| Candidate {
+            overlap: hit.overlap,
+            normal: -hit.into_wall,
+            point: hit.point(caps[*slot].radius),
+            radius: caps[*slot].radius,
+        }));
+    s.winner_of.clear();
+    s.winner_of.resize(s.cands.len(), 0);
+    resolve(&s.cands, &mut s.winner_of, &mut s.merge);
+    for wi in 0..s.hits.len() {
+        if s.winner_of[wi] != wi {
+            continue;
+        }
+        let (slot, end, hit) = s.hits[wi];
+        let mut spring = Vec3::zeros();
+        if friction {
+            spring = hist[idx(slot, end)];
+            if spring == Vec3::zeros() {
+                for (c, &win) in s.winner_of.iter().enumerate() {
+                    let (sc, ec, _) = s.hits[c];
+                    if win == wi && hist[idx(sc, ec)] != Vec3::zeros() {
+                        spring = hist[idx(sc, ec)];
+                        break;
+                    }
+                }
+            }
+        }
+        let (force, point, spring) = force_of(slot, spring, &hit);
+        if friction {
+            for (c, &win) in s.winner_of.iter().enumerate() {
+                if win == wi {
+                    let (sc, ec, _) = s.hits[c];
+                    hist[idx(sc, ec)] = spring;
+                }
+            }
+        }
+        on(WallContact {
+            hit,
+            radius: caps[slot].radius,
+            force,
+            point,
+            spring,
+        });
     }
 }
 

@@ -6,6 +6,7 @@ mod dem_bridge_cli;
 mod dem_bridge_curves;
 mod dem_bridge_lammps;
 mod dem_cli;
+mod dem_contacts;
 mod dem_physics;
 mod dem_scenes;
 mod fuzz_regressions;

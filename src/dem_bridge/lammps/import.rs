@@ -34,8 +34,12 @@ pub struct ImportReport {
     pub bodies: usize,
     /// Touching sphere pairs between different bodies.
     pub sphere_contacts: usize,
-    /// The same merged per capsule pair (what the analysis sees).
+    /// The same merged per capsule pair.
     pub capsule_contacts: usize,
+    /// The same merged per physical contact (what the analysis sees, as for aggfab's runs).
+    #[serde(default)]
+    pub physical_contacts: usize,
+    /// Physical contacts with walls.
     pub wall_contacts: usize,
     /// Rows of the pair dump listed twice (pairs across MPI ranks with `newton off`).
     pub duplicate_pair_rows: usize,
@@ -612,7 +616,6 @@ fn build_packing(
     // Wall contacts, one per sphere.
     let rc = deck.plan.container_radius_m;
     let piston_z = num(scene_path, scene, "piston_z_m")?;
-    let mut wall_contacts = 0;
     for row in &atoms.rows {
         let id = row[cid] as usize;
         let a = refs[id].expect("mapped");
@@ -643,9 +646,21 @@ fn build_packing(
                 ft_n: f - n_into * fnorm,
                 overlap_m: overlap,
             });
-            wall_contacts += 1;
         }
     }
+
+    // One record per physical contact, as aggfab's DEM reports them. LAMMPS applied every
+    // sphere contact, so a merged record carries the sum of its members' forces.
+    let radius_of = |b: u32| {
+        bodies[b as usize]
+            .capsules
+            .iter()
+            .map(|c| c.radius_m)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let contacts = merge_physical(contacts, radius_of);
+    let physical_contacts = contacts.iter().filter(|c| c.body_j.is_some()).count();
+    let wall_contacts = contacts.len() - physical_contacts;
 
     // Container, porosity and run figures, as the DEM's own packing reports them.
     let floor_force = num(scene_path, scene, "floor_force_n")?;
@@ -702,6 +717,7 @@ fn build_packing(
         bodies: n,
         sphere_contacts,
         capsule_contacts,
+        physical_contacts,
         wall_contacts,
         duplicate_pair_rows: duplicates,
         max_fit_residual_m: max_resid,
@@ -725,4 +741,76 @@ fn build_packing(
         packing,
         report,
     })
+}
+
+/// Merges the records of one body pair (or body and wall) that are one touch
+/// ([`crate::dem::sim::merge`]): the force is the sum of the members' (LAMMPS applied them
+/// all), the point their force-weighted mean, the overlap the deepest. Order: the first
+/// member's place in the input.
+fn merge_physical(
+    contacts: Vec<ContactRecord>,
+    radius_of: impl Fn(u32) -> f64,
+) -> Vec<ContactRecord> {
+    use crate::dem::sim::merge::{Candidate, MergeScratch, resolve};
+    let key = |c: &ContactRecord| (c.body_i, c.body_j, c.wall);
+    let mut groups: HashMap<(u32, Option<u32>, Option<u32>), Vec<usize>> = HashMap::new();
+    let mut order = Vec::new();
+    for (i, c) in contacts.iter().enumerate() {
+        groups
+            .entry(key(c))
+            .or_insert_with(|| {
+                order.push(key(c));
+                Vec::new()
+            })
+            .push(i);
+    }
+    let mut out = Vec::with_capacity(contacts.len());
+    let mut scratch = MergeScratch::default();
+    for k in &order {
+        let members = &groups[k];
+        let cands: Vec<Candidate> = members
+            .iter()
+            .map(|&i| {
+                let c = &contacts[i];
+                let r = radius_of(c.body_i).min(c.body_j.map_or(f64::INFINITY, &radius_of));
+                Candidate {
+                    overlap: c.overlap_m.max(1e-300),
+                    normal: c.normal,
+                    point: c.point_m,
+                    radius: r,
+                }
+            })
+            .collect();
+        let mut winner = vec![0; cands.len()];
+        resolve(&cands, &mut winner, &mut scratch);
+        for w in 0..cands.len() {
+            if winner[w] != w {
+                continue;
+            }
+            let (mut f, mut fsum, mut point, mut overlap) =
+                (Vec3::zeros(), 0.0, Vec3::zeros(), 0.0f64);
+            for (m, &win) in winner.iter().enumerate() {
+                if win != w {
+                    continue;
+                }
+                let c = &contacts[members[m]];
+                let fm = c.normal * c.fn_n + c.ft_n;
+                f += fm;
+                fsum += fm.norm();
+                point += c.point_m * fm.norm().max(1e-300);
+                overlap = overlap.max(c.overlap_m);
+            }
+            let base = contacts[members[w]];
+            let n = base.normal;
+            let fn_n = f.dot(&n);
+            out.push(ContactRecord {
+                point_m: point / fsum.max(1e-300 * cands.len() as f64),
+                fn_n,
+                ft_n: f - n * fn_n,
+                overlap_m: overlap,
+                ..base
+            });
+        }
+    }
+    out
 }

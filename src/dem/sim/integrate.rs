@@ -1,0 +1,408 @@
+//! The body pass and the integrators: each body sums its pair forces in list order, adds its
+//! wall contacts (merged per physical contact) and gravity, integrates (velocity Verlet or the
+//! study's third-order Adams–Bashforth), places its capsules and measures how far they moved
+//! since the neighbour list was built. Bodies are independent, so the pass is parallel over
+//! fixed chunks of bodies and bit-identical for any thread count.
+
+use super::pairs::PairOut;
+use super::{BodyState, Kin, MAX_WALLS, Sim, StepReport};
+use crate::dem::Vec3;
+use crate::dem::body::BodyTemplate;
+use crate::dem::law::LawCoefficients;
+use crate::dem::neighbor::CapsuleWorld;
+use crate::dem::rotation::{Quat, free_rotation, omega_from_l};
+use crate::dem::walls::{Wall, WallScratch, body_wall_contacts};
+use crate::error::{Error, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Bodies per parallel work item.
+pub(super) const BODY_CHUNK: usize = 64;
+
+/// Time integrators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Symplectic: velocity Verlet (leapfrog form) for x, v; kick–rotate–kick for the angular
+    /// momentum with the exact-sub-rotation free-rotor splitting for q.
+    Verlet,
+    /// Third-order Adams–Bashforth for x, v, J and q as in the study (SPEC §4), q renormalised.
+    Ab3,
+}
+
+impl Integrator {
+    /// Largest `dt / tcol` aggfab accepts (tcol of SPEC's formula for the lightest pair).
+    /// From the method's stability on the imaginary axis (Verlet `ωdt < 2`, AB3 `ωdt < 0.72`)
+    /// with the pair spring `kn/2` and up to 4× lighter effective masses at the tip of a long
+    /// arm, then checked by `cargo bench --bench dem_integrators` (a rod hitting a rod tip-first
+    /// blows up above dt = 0.25 tcol with Verlet and above 0.2 tcol with AB3): limits
+    /// tcol/5 (Verlet) and tcol/8 (AB3) keep a margin.
+    pub fn stable_tcol_fraction(self) -> f64 {
+        match self {
+            Integrator::Verlet => 1.0 / 5.0,
+            Integrator::Ab3 => 1.0 / 8.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Verlet => "verlet",
+            Integrator::Ab3 => "ab3",
+        }
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "verlet" | "velocity-verlet" => Ok(Integrator::Verlet),
+            "ab3" | "adams-bashforth" => Ok(Integrator::Ab3),
+            _ => Err(Error::input(
+                "integrator",
+                format!("unknown integrator '{s}'"),
+                "use verlet or ab3",
+            )),
+        }
+    }
+}
+
+/// Figures of one chunk of bodies, reduced in chunk order.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct BodyChunkStats {
+    elastic: f64,
+    ke: f64,
+    pe: f64,
+    disp2: f64,
+    /// 1 + index of a body whose state went non-finite, 0 if none.
+    bad: u32,
+    wall_force: [Vec3; MAX_WALLS],
+    wall_work: f64,
+    wall_ratio: f64,
+    wall_body: u32,
+    wall_contacts: u32,
+    /// Σ |net force| over the chunk's bodies, N.
+    net_force: f64,
+    /// Σ |contact force| over the chunk's contacts (a pair at both bodies), N, and their count.
+    contact_force: f64,
+    contact_count: u32,
+}
+
+impl Sim {
+    pub(super) fn body_pass(&mut self) -> Result<StepReport> {
+        let p = &self.params;
+        let ctx = BodyCtx {
+            dt: p.dt_s,
+            g: p.gravity_m_per_s2,
+            coef: self.coef,
+            integrator: p.integrator,
+            rot: self.features.rotation,
+            wall_fric: self.features.wall_tangential_history,
+            walls: &self.walls,
+            templates: &self.templates,
+            nl_start: &self.nl.start,
+            nl_entries: &self.nl.entries,
+            out: &self.out,
+            k: self.k_slots,
+        };
+        let k = self.k_slots;
+        let nw = self.walls.len();
+        if ctx.wall_fric {
+            self.kin
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(self.bodies.par_chunks_mut(BODY_CHUNK))
+                .zip(self.caps.par_chunks_mut(BODY_CHUNK * k))
+                .zip(self.cap_ref.par_chunks(BODY_CHUNK * k))
+                .zip(self.wall_hist.par_chunks_mut(2 * BODY_CHUNK * k * nw))
+                .zip(self.bstats.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, (((((kn, bd), cp), rf), wh), st))| {
+                    ctx.chunk(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
+                });
+        } else {
+            self.kin
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(self.bodies.par_chunks_mut(BODY_CHUNK))
+                .zip(self.caps.par_chunks_mut(BODY_CHUNK * k))
+                .zip(self.cap_ref.par_chunks(BODY_CHUNK * k))
+                .zip(self.bstats.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((((kn, bd), cp), rf), st))| {
+                    ctx.chunk(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
+                });
+        }
+        let mut rep = StepReport::default();
+        let mut disp2: f64 = 0.0;
+        let mut bad = 0u32;
+        let mut wall_body = 0u32;
+        let (mut net, mut contact, mut contact_n) = (0.0f64, 0.0f64, 0u64);
+        for s in &self.bstats {
+            rep.kinetic_j += s.ke;
+            rep.potential_j += s.pe;
+            rep.elastic_j += s.elastic;
+            disp2 = disp2.max(s.disp2);
+            if bad == 0 {
+                bad = s.bad;
+            }
+            for w in 0..MAX_WALLS {
+                rep.wall_force_n[w] += s.wall_force[w];
+            }
+            self.energy_in_j += s.wall_work;
+            if s.wall_ratio > rep.max_overlap_dp {
+                rep.max_overlap_dp = s.wall_ratio;
+                wall_body = s.wall_body;
+            }
+            rep.wall_contacts += s.wall_contacts;
+            net += s.net_force;
+            contact += s.contact_force;
+            contact_n += s.contact_count as u64;
+        }
+        if contact_n > 0 && contact > 0.0 {
+            rep.unbalanced_force_ratio =
+                (net / self.kin.len().max(1) as f64) / (contact / contact_n as f64);
+        }
+        if bad != 0 {
+            return Err(self.blowup(format!(
+                "body {} has a non-finite position or velocity (NaN)",
+                bad - 1
+            )));
+        }
+        if rep.max_overlap_dp > self.params.blowup_overlap_fraction {
+            return Err(self.blowup(format!(
+                "body {wall_body} overlaps a wall by {:.0} % of its capsule diameter (limit {:.0} %)",
+                100.0 * rep.max_overlap_dp,
+                100.0 * self.params.blowup_overlap_fraction
+            )));
+        }
+        let half_skin = 0.5 * self.params.skin_m;
+        if disp2 > half_skin * half_skin {
+            self.need_rebuild = true;
+        }
+        Ok(rep)
+    }
+}
+
+/// Read-only context of the body pass.
+pub(super) struct BodyCtx<'a> {
+    dt: f64,
+    g: Vec3,
+    coef: LawCoefficients,
+    integrator: Integrator,
+    rot: bool,
+    wall_fric: bool,
+    walls: &'a [Wall],
+    templates: &'a [BodyTemplate],
+    nl_start: &'a [u32],
+    nl_entries: &'a [u32],
+    out: &'a [PairOut],
+    k: usize,
+}
+
+impl BodyCtx<'_> {
+    #[allow(clippy::too_many_arguments)]
+    fn chunk(
+        &self,
+        first: usize,
+        kin: &mut [Kin],
+        bodies: &mut [BodyState],
+        caps: &mut [CapsuleWorld],
+        refs: &[[Vec3; 2]],
+        wall_hist: &mut [Vec3],
+        st: &mut BodyChunkStats,
+    ) {
+        *st = BodyChunkStats::default();
+        let k = self.k;
+        let nw = self.walls.len();
+        let dt = self.dt;
+        let mut wall_scratch = WallScratch::default();
+        for (bl, (kb, bd)) in kin.iter_mut().zip(bodies.iter_mut()).enumerate() {
+            let b = first + bl;
+            let mut f = Vec3::zeros();
+            let mut t = Vec3::zeros();
+            let (s0, s1) = (self.nl_start[b] as usize, self.nl_start[b + 1] as usize);
+            for &e in &self.nl_entries[s0..s1] {
+                let o = &self.out[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    f -= o.f;
+                    t += o.ti;
+                } else {
+                    f += o.f;
+                    t += o.tj;
+                }
+                let fm = o.f.norm();
+                if fm > 0.0 {
+                    st.contact_force += fm;
+                    st.contact_count += 1;
+                }
+            }
+            let tmpl = &self.templates[bd.template as usize];
+            let nc = tmpl.capsules.len();
+            let body_caps = &caps[bl * k..bl * k + nc];
+            let body_hist: &mut [Vec3] = if self.wall_fric {
+                &mut wall_hist[bl * k * nw * 2..(bl + 1) * k * nw * 2]
+            } else {
+                &mut []
+            };
+            for (w, wall) in self.walls.iter().enumerate() {
+                body_wall_contacts(
+                    body_caps,
+                    wall,
+                    w,
+                    nw,
+                    body_hist,
+                    kb,
+                    &self.coef,
+                    self.rot,
+                    dt,
+                    &mut wall_scratch,
+                    |c| {
+                        let fp = c.force;
+                        st.elastic += 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
+                            + 0.5 * self.coef.kt_half * c.spring.norm_squared();
+                        f += fp;
+                        if self.rot {
+                            t += (c.point - kb.x).cross(&fp);
+                        }
+                        st.wall_force[w] -= fp;
+                        st.wall_work += fp.dot(&wall.velocity()) * dt;
+                        st.wall_contacts += 1;
+                        st.contact_force += fp.norm();
+                        st.contact_count += 1;
+                        let ratio = c.hit.overlap / (2.0 * c.radius);
+                        if ratio > st.wall_ratio {
+                            st.wall_ratio = ratio;
+                            st.wall_body = b as u32;
+                        }
+                    },
+                );
+            }
+            let m = kb.m;
+            f += self.g * m;
+            st.net_force += f.norm();
+            st.pe -= m * self.g.dot(&kb.x);
+            match self.integrator {
+                Integrator::Verlet => {
+                    // Kick–drift on the half-step velocity; the forces of the next step see the
+                    // velocity predicted at the full step (v½ + a·dt/2), which keeps velocity-
+                    // dependent forces (dashpots, tangential springs) second-order.
+                    let v_new = bd.v_half + f * (dt / m);
+                    let v_mid = (bd.v_half + v_new) * 0.5;
+                    st.ke += 0.5 * m * v_mid.norm_squared();
+                    bd.v_half = v_new;
+                    kb.x += v_new * dt;
+                    kb.v = v_new + f * (0.5 * dt / m);
+                    if self.rot {
+                        let l_old = bd.l;
+                        bd.l += t * dt;
+                        let l_pred = bd.l + t * (0.5 * dt);
+                        let lm = (l_old + bd.l) * 0.5;
+                        if bd.sphere {
+                            kb.w = l_pred * bd.inv_inertia.x;
+                            st.ke += 0.5 * lm.norm_squared() * bd.inv_inertia.x;
+                        } else if bd.isotropic {
+                            // ω = L/I is constant in free flight: one exact turn about ω.
+                            let inv = bd.inv_inertia.x;
+                            st.ke += 0.5 * lm.norm_squared() * inv;
+                            let w = bd.l * inv;
+                            let wn = w.norm();
+                            if wn > 0.0 {
+                                let turn = Quat::from_axis_angle(&(w / wn), wn * dt);
+                                bd.q = turn.mul(&bd.q).normalized();
+                            }
+                            kb.w = l_pred * inv;
+                        } else {
+                            st.ke += 0.5 * lm.dot(&omega_from_l(&bd.q, &bd.inv_inertia, &lm));
+                            bd.q = free_rotation(&bd.q, &bd.inv_inertia, &bd.l, dt);
+                            kb.w = omega_from_l(&bd.q, &bd.inv_inertia, &l_pred);
+                        }
+                    }
+                }
+                Integrator::Ab3 => {
+                    let a = f / m;
+                    st.ke += 0.5 * m * kb.v.norm_squared();
+                    let h = &mut bd.ab3;
+                    let (c0, c1, c2) = match h.order {
+                        0 => (1.0, 0.0, 0.0),
+                        1 => (1.5, -0.5, 0.0),
+                        _ => (23.0 / 12.0, -16.0 / 12.0, 5.0 / 12.0),
+                    };
+                    let v = kb.v;
+                    kb.x += (v * c0 + h.v[0] * c1 + h.v[1] * c2) * dt;
+                    kb.v += (a * c0 + h.a[0] * c1 + h.a[1] * c2) * dt;
+                    h.v = [v, h.v[0]];
+                    h.a = [a, h.a[0]];
+                    if self.rot {
+                        st.ke += 0.5 * kb.w.dot(&bd.l);
+                        bd.l += (t * c0 + h.torque[0] * c1 + h.torque[1] * c2) * dt;
+                        h.torque = [t, h.torque[0]];
+                        if bd.sphere {
+                            kb.w = bd.l * bd.inv_inertia.x;
+                        } else {
+                            let qd = bd.q.derivative(&kb.w);
+                            let step = Quat {
+                                w: qd.w * c0 + h.qdot[0].w * c1 + h.qdot[1].w * c2,
+                                x: qd.x * c0 + h.qdot[0].x * c1 + h.qdot[1].x * c2,
+                                y: qd.y * c0 + h.qdot[0].y * c1 + h.qdot[1].y * c2,
+                                z: qd.z * c0 + h.qdot[0].z * c1 + h.qdot[1].z * c2,
+                            };
+                            bd.q = bd.q.axpy(dt, &step).normalized();
+                            h.qdot = [qd, h.qdot[0]];
+                            kb.w = omega_from_l(&bd.q, &bd.inv_inertia, &bd.l);
+                        }
+                    }
+                    h.order = h.order.saturating_add(1).min(2);
+                }
+            }
+            if !(kb.x.iter().all(|v| v.is_finite())
+                && kb.v.iter().all(|v| v.is_finite())
+                && kb.w.iter().all(|v| v.is_finite())
+                && bd.q.w.is_finite())
+                && st.bad == 0
+            {
+                st.bad = b as u32 + 1;
+            }
+            let slots = &mut caps[bl * k..(bl + 1) * k];
+            place_capsules(slots, tmpl, kb, bd, b as u32);
+            for s in 0..nc {
+                let c = &slots[s];
+                let r = &refs[bl * k + s];
+                let d2 = (c.a - r[0]).norm_squared().max((c.b - r[1]).norm_squared());
+                st.disp2 = st.disp2.max(d2);
+            }
+        }
+    }
+}
+
+/// Places a body's capsules in the world.
+#[inline]
+pub(super) fn place_capsules(
+    slots: &mut [CapsuleWorld],
+    t: &BodyTemplate,
+    kb: &Kin,
+    bd: &BodyState,
+    body: u32,
+) {
+    let s = bd.scale;
+    if t.sphere {
+        slots[0] = CapsuleWorld {
+            a: kb.x,
+            b: kb.x,
+            radius: t.capsules[0].radius_m * s,
+            body,
+            point: true,
+        };
+        return;
+    }
+    let r = bd.q.matrix();
+    for (slot, c) in slots.iter_mut().zip(&t.capsules) {
+        let a = kb.x + crate::dem::rotation::mat_vec(&r, &(c.a_m * s));
+        let b = kb.x + crate::dem::rotation::mat_vec(&r, &(c.b_m * s));
+        *slot = CapsuleWorld {
+            a,
+            b,
+            radius: c.radius_m * s,
+            body,
+            point: c.a_m == c.b_m,
+        };
+    }
+}

@@ -1,0 +1,218 @@
+//! One physical contact, one spring (issue 12 §1): capsule contacts of one touch are merged.
+//! Expected values: static balance (a body at rest on one contact carries m·g, SPEC §4's law
+//! with the floor as an infinitely heavy body) and the single-capsule law `Fn = kn/2·δ`.
+
+use aggfab::dem::law::ContactLaw;
+use aggfab::dem::sim::{BLOWUP_OVERLAP_FRACTION, Integrator, Sim, SimParams};
+use aggfab::dem::{BodyTemplate, Quat, Vec3, Wall};
+use aggfab::geometry::{Resolution, Shape, ShapeKind};
+
+fn template(kind: ShapeKind, ar: f64, dp_mm: f64) -> BodyTemplate {
+    let s = Shape::build(kind, ar, dp_mm).unwrap();
+    BodyTemplate::from_shape(&s, 1000.0, Resolution::Standard).unwrap()
+}
+
+fn params(law: ContactLaw, dt: f64, g: f64) -> SimParams {
+    SimParams {
+        law,
+        dt_s: dt,
+        gravity_m_per_s2: Vec3::new(0.0, 0.0, -g),
+        integrator: Integrator::Verlet,
+        skin_m: 1e-3,
+        blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
+    }
+}
+
+/// The rotation taking unit `from` onto unit `to`.
+fn turn(from: Vec3, to: Vec3) -> Quat {
+    let axis = from.cross(&to);
+    let s = axis.norm();
+    if s < 1e-15 {
+        return Quat::IDENTITY;
+    }
+    Quat::from_axis_angle(&(axis / s), s.atan2(from.dot(&to)))
+}
+
+/// The cap centres of a template shared by `n` or more capsules (joints), body frame.
+fn joints(t: &BodyTemplate, n: usize) -> Vec<Vec3> {
+    let ends: Vec<Vec3> = t.capsules.iter().flat_map(|c| [c.a_m, c.b_m]).collect();
+    let mut out: Vec<Vec3> = Vec::new();
+    for e in &ends {
+        let shared = ends.iter().filter(|f| (*f - e).norm() < 1e-9).count();
+        if shared >= n && !out.iter().any(|o| (o - e).norm() < 1e-9) {
+            out.push(*e);
+        }
+    }
+    out
+}
+
+#[test]
+fn tetrahedron_on_a_vertex_is_one_contact_carrying_its_weight() {
+    // The printed part (six 3 mm capsules, 20 mm edge) balanced on one vertex, where three
+    // capsules share a cap: one floor contact carrying m·g (it was three of m·g/3 each).
+    let t = template(ShapeKind::Tetrahedron, 20.0 / 3.0 + 1.0, 3.0);
+    let v = joints(&t, 3)[0];
+    let q = turn(v.normalize(), -Vec3::z());
+    let r = t.capsules[0].radius_m;
+    let law = ContactLaw {
+        eta_n: 0.9,
+        ..ContactLaw::SPEC_POUR
+    };
+    let dt = law.tcol_s(t.mass_kg) / 40.0;
+    let mg = t.mass_kg * 9.81;
+    let floor = Wall::Plane {
+        point_m: Vec3::zeros(),
+        normal: Vec3::z(),
+        velocity_m_per_s: Vec3::zeros(),
+    };
+    let mut sim = Sim::new(params(law, dt, 9.81), vec![t.clone()], vec![floor]).unwrap();
+    // The vertex a hair above the floor, the centre of mass straight above it.
+    let x = Vec3::new(0.0, 0.0, v.norm() + r + 1e-5);
+    sim.add_body(0, 1.0, x, q, Vec3::zeros(), Vec3::zeros())
+        .unwrap();
+    while sim.time_s() < 0.3 {
+        sim.step().unwrap();
+    }
+    let walls: Vec<_> = sim
+        .contacts()
+        .into_iter()
+        .filter(|c| c.wall.is_some())
+        .collect();
+    assert_eq!(walls.len(), 1, "one physical contact: {walls:?}");
+    assert_eq!(sim.last.wall_contacts, 1);
+    let fz = walls[0].fn_n * walls[0].normal.z;
+    assert!(
+        (fz / mg - 1.0).abs() < 1e-6,
+        "contact {fz} N against m·g {mg} N"
+    );
+    let floor_n = -sim.last.wall_force_n[0].z;
+    assert!(
+        (floor_n / mg - 1.0).abs() < 1e-6,
+        "floor {floor_n} N against {mg} N"
+    );
+    // Still balanced on its vertex (the merge did not tilt it).
+    let tip = sim
+        .body_capsules(0)
+        .iter()
+        .flat_map(|c| [c.a, c.b])
+        .fold(f64::MAX, |m, p| m.min(p.z));
+    assert!((sim.position(0).x.hypot(sim.position(0).y)) < 1e-9 && tip < r);
+}
+
+/// The contacts of two bodies of template `t`, body 1 at `x1` with orientation `q1`, body 0
+/// at the origin with `q0` (no gravity, nothing moves).
+fn pair_records(t: &BodyTemplate, q0: Quat, x1: Vec3, q1: Quat) -> Vec<aggfab::dem::ContactRecord> {
+    let law = ContactLaw::SPEC_COMPRESS;
+    let mut sim = Sim::new(params(law, 1e-7, 0.0), vec![t.clone()], vec![]).unwrap();
+    sim.add_body(0, 1.0, Vec3::zeros(), q0, Vec3::zeros(), Vec3::zeros())
+        .unwrap();
+    sim.add_body(0, 1.0, x1, q1, Vec3::zeros(), Vec3::zeros())
+        .unwrap();
+    sim.step().unwrap();
+    sim.contacts()
+}
+
+#[test]
+fn two_bodies_touching_at_shared_caps_push_like_two_single_capsules() {
+    // Two tetrahedra vertex to vertex: 3 × 3 capsule pairs see the same two cap spheres. The
+    // merged contact is one spring: Fn = kn/2 · δ, as for two lone spheres of the cap radius.
+    let t = template(ShapeKind::Tetrahedron, 20.0 / 3.0 + 1.0, 3.0);
+    let v = joints(&t, 3)[0];
+    let r = t.capsules[0].radius_m;
+    let delta = 0.02 * 2.0 * r;
+    // Body 0's vertex points along +x, body 1's along −x, the caps overlapping by δ.
+    let q0 = turn(v.normalize(), Vec3::x());
+    let q1 = turn(v.normalize(), -Vec3::x());
+    let x1 = Vec3::new(2.0 * v.norm() + 2.0 * r - delta, 0.0, 0.0);
+    let recs = pair_records(&t, q0, x1, q1);
+    assert_eq!(recs.len(), 1, "{recs:?}");
+    // (One step of 0.1 µs has moved the bodies by ~1e-6 δ: compare against the overlap the
+    // record reports, and that against δ loosely.)
+    let kn_half = 0.5 * ContactLaw::SPEC_COMPRESS.kn_n_per_m;
+    let one_spring = |c: &aggfab::dem::ContactRecord| kn_half * c.overlap_m;
+    assert!(
+        (recs[0].fn_n / one_spring(&recs[0]) - 1.0).abs() < 1e-12,
+        "merged {} N against one spring's {} N (nine springs would be 9×)",
+        recs[0].fn_n,
+        one_spring(&recs[0])
+    );
+    assert!((recs[0].overlap_m / delta - 1.0).abs() < 1e-4);
+    // The same two caps as lone spheres: the same law, one spring.
+    let s = template(ShapeKind::Sphere, 1.0, 3.0);
+    let rs = pair_records(
+        &s,
+        Quat::IDENTITY,
+        Vec3::new(2.0 * r - delta, 0.0, 0.0),
+        Quat::IDENTITY,
+    );
+    assert_eq!(rs.len(), 1);
+    assert!((rs[0].fn_n / one_spring(&rs[0]) - 1.0).abs() < 1e-12);
+    assert!((rs[0].fn_n / recs[0].fn_n - 1.0).abs() < 1e-4);
+}
+
+#[test]
+fn near_spheres_of_short_capsules_touch_once_and_arms_in_a_crotch_twice() {
+    // Two AR 1.1 tetrapods (four short capsules each, up to 16 capsule pairs at one touch):
+    // one contact. A sphere resting in the crotch between two arms of an AR 4.5 tetrapod
+    // touches both arms, normals ~70° apart: two contacts.
+    let near = template(ShapeKind::Tetrapod, 1.1, 9.0);
+    let q1 = Quat::uniform(0.3, 0.6, 0.9);
+    // Closer from the bounding spheres' touch until the surfaces overlap, then 0.1 mm more.
+    let mut d = 2.0 * near.bounding_radius_m;
+    while pair_records(&near, Quat::IDENTITY, Vec3::new(d, 0.0, 0.0), q1).is_empty() {
+        d -= 1e-5;
+    }
+    let recs = pair_records(&near, Quat::IDENTITY, Vec3::new(d - 1e-4, 0.0, 0.0), q1);
+    assert_eq!(recs.len(), 1, "{recs:?}");
+
+    let tp = template(ShapeKind::Tetrapod, 4.5, 4.0);
+    let arms: Vec<Vec3> = tp
+        .capsules
+        .iter()
+        .map(|c| {
+            let (a, b) = (c.a_m, c.b_m);
+            if a.norm() > b.norm() { a } else { b }
+        })
+        .collect();
+    let centre = tp.capsules[0].a_m.norm().min(tp.capsules[0].b_m.norm());
+    assert!(centre < 1e-9, "arms meet at the centre of mass");
+    let (u0, u1) = (arms[0].normalize(), arms[1].normalize());
+    let bis = (u0 + u1).normalize();
+    // A sphere of radius R between the two arms, tangent to both axes at distance r + R − δ.
+    let r = tp.capsules[0].radius_m;
+    let big = 3.0 * r;
+    let half = 0.5 * u0.dot(&u1).acos();
+    let dist = (r + big - 1e-5) / half.sin();
+    let mut sim = Sim::new(
+        params(ContactLaw::SPEC_COMPRESS, 1e-7, 0.0),
+        vec![
+            tp.clone(),
+            template(ShapeKind::Sphere, 1.0, 2.0 * big * 1e3),
+        ],
+        vec![],
+    )
+    .unwrap();
+    sim.add_body(
+        0,
+        1.0,
+        Vec3::zeros(),
+        Quat::IDENTITY,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    )
+    .unwrap();
+    sim.add_body(
+        1,
+        1.0,
+        bis * dist,
+        Quat::IDENTITY,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    )
+    .unwrap();
+    sim.step().unwrap();
+    let c = sim.contacts();
+    assert_eq!(c.len(), 2, "{c:?}");
+    let angle = c[0].normal.dot(&c[1].normal).acos().to_degrees();
+    assert!((angle - 70.53).abs() < 1.0, "normals {angle}° apart");
+}
