@@ -348,7 +348,7 @@ pub fn porosity_between(
         let inside = pts
             .iter()
             .filter(|p| {
-                let z = b.position_m.z + super::rotation::mat_vec(&rm, &(**p * b.scale)).z;
+                let z = b.position_m.z + (rm * (**p * b.scale)).z;
                 z > z_lo && z < z_hi
             })
             .count();

@@ -6,8 +6,14 @@
 //! J. Chem. Phys. 107 (1997) 5840): each sub-step is an exact rotation, so the world angular
 //! momentum is conserved to round-off and the quaternion stays unit to round-off (it is
 //! renormalised anyway).
+//!
+//! What nalgebra has (the quaternion product, the norm, the rotation matrix) is nalgebra's;
+//! what it lacks stays here: the free-rotor splitting, the uniform random draw, the
+//! derivative and axpy of the Adams–Bashforth update, and a sin/cos for the small angles of one
+//! time step. [`Quat`] is the plain-data form that checkpoints and packings store.
 
 use super::Vec3;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 /// A quaternion `w + x i + y j + z k`; orientations are unit quaternions mapping body → world.
@@ -27,53 +33,43 @@ impl Quat {
         z: 0.0,
     };
 
+    /// As nalgebra's quaternion.
+    #[inline]
+    pub fn na(&self) -> Quaternion<f64> {
+        Quaternion::new(self.w, self.x, self.y, self.z)
+    }
+
+    #[inline]
+    pub fn from_na(q: &Quaternion<f64>) -> Quat {
+        Quat {
+            w: q.w,
+            x: q.i,
+            y: q.j,
+            z: q.k,
+        }
+    }
+
     #[inline]
     pub fn mul(&self, o: &Quat) -> Quat {
-        Quat {
-            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
-            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
-            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
-            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
-        }
+        Quat::from_na(&(self.na() * o.na()))
     }
 
     #[inline]
     pub fn norm(&self) -> f64 {
-        (self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z).sqrt()
+        self.na().norm()
     }
 
     #[inline]
     pub fn normalized(&self) -> Quat {
-        let n = self.norm();
-        Quat {
-            w: self.w / n,
-            x: self.x / n,
-            y: self.y / n,
-            z: self.z / n,
-        }
+        Quat::from_na(&self.na().normalize())
     }
 
-    /// Rotation matrix (body → world) of a unit quaternion, rows.
+    /// Rotation matrix (body → world) of a unit quaternion.
     #[inline]
-    pub fn matrix(&self) -> [[f64; 3]; 3] {
-        let (w, x, y, z) = (self.w, self.x, self.y, self.z);
-        [
-            [
-                1.0 - 2.0 * (y * y + z * z),
-                2.0 * (x * y - w * z),
-                2.0 * (x * z + w * y),
-            ],
-            [
-                2.0 * (x * y + w * z),
-                1.0 - 2.0 * (x * x + z * z),
-                2.0 * (y * z - w * x),
-            ],
-            [
-                2.0 * (x * z - w * y),
-                2.0 * (y * z + w * x),
-                1.0 - 2.0 * (x * x + y * y),
-            ],
-        ]
+    pub fn matrix(&self) -> Matrix3<f64> {
+        UnitQuaternion::new_unchecked(self.na())
+            .to_rotation_matrix()
+            .into_inner()
     }
 
     /// From an axis (unit) and an angle, rad.
@@ -144,40 +140,19 @@ pub fn small_sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
-/// `M v` for a row-major 3×3.
-#[inline]
-pub fn mat_vec(m: &[[f64; 3]; 3], v: &Vec3) -> Vec3 {
-    Vec3::new(
-        m[0][0] * v.x + m[0][1] * v.y + m[0][2] * v.z,
-        m[1][0] * v.x + m[1][1] * v.y + m[1][2] * v.z,
-        m[2][0] * v.x + m[2][1] * v.y + m[2][2] * v.z,
-    )
-}
-
-/// `Mᵀ v` for a row-major 3×3.
-#[inline]
-pub fn mat_t_vec(m: &[[f64; 3]; 3], v: &Vec3) -> Vec3 {
-    Vec3::new(
-        m[0][0] * v.x + m[1][0] * v.y + m[2][0] * v.z,
-        m[0][1] * v.x + m[1][1] * v.y + m[2][1] * v.z,
-        m[0][2] * v.x + m[1][2] * v.y + m[2][2] * v.z,
-    )
-}
-
 /// World angular velocity from world angular momentum: `ω = R I⁻¹ Rᵀ L`.
 #[inline]
 pub fn omega_from_l(q: &Quat, inv_inertia: &Vec3, l_world: &Vec3) -> Vec3 {
     let r = q.matrix();
-    let lb = mat_t_vec(&r, l_world);
-    mat_vec(&r, &lb.component_mul(inv_inertia))
+    let lb = r.tr_mul(l_world);
+    r * lb.component_mul(inv_inertia)
 }
 
 /// Free rotation of orientation `q` over `h` with world angular momentum `l_world`
 /// (symmetric splitting, exact sub-rotations). Returns the new unit quaternion.
 #[inline]
 pub fn free_rotation(q: &Quat, inv_inertia: &Vec3, l_world: &Vec3, h: f64) -> Quat {
-    let r = q.matrix();
-    let mut lb = mat_t_vec(&r, l_world);
+    let mut lb = q.matrix().tr_mul(l_world);
     let mut q = *q;
     let seq: [(usize, f64); 5] = [(0, 0.5), (1, 0.5), (2, 1.0), (1, 0.5), (0, 0.5)];
     for (k, frac) in seq {
@@ -227,7 +202,7 @@ mod tests {
     #[test]
     fn matrix_matches_axis_angle() {
         let q = Quat::from_axis_angle(&Vec3::z(), std::f64::consts::FRAC_PI_2);
-        let v = mat_vec(&q.matrix(), &Vec3::x());
+        let v = q.matrix() * Vec3::x();
         assert!((v - Vec3::y()).norm() < 1e-15);
     }
 

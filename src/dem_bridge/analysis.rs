@@ -76,7 +76,7 @@ pub fn central_porosity(packing: &Packing, margin_m: f64) -> f64 {
         let inside = pts
             .iter()
             .filter(|q| {
-                let x = p + crate::dem::rotation::mat_vec(&rm, &(**q * b.scale));
+                let x = p + rm * (**q * b.scale);
                 (x.x * x.x + x.y * x.y).sqrt() < r && x.z > z_lo && x.z < z_hi
             })
             .count();

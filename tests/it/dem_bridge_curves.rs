@@ -70,8 +70,11 @@ fn long_armed_tetrapods_pour_looser_than_near_spheres() {
         psi_round > 0.95 && psi_long < 0.55,
         "Ψ {psi_round}, {psi_long}"
     );
+    // The near-spheres' whole bed: the bulk of spheres at D/d = 7.1 is 0.41 + 0.35·e^{−0.39·7.1}
+    // = 0.43 (de Klerk, AIChE J. 49 (2003) 2022); this bed is only ~3 layers deep, and its
+    // rough top layer adds up to half a layer of voids (≈ +0.2 at 3 layers): 0.43–0.65.
     assert!(
-        eps_round > 0.35 && eps_round < 0.70,
+        (0.43..0.65).contains(&eps_round),
         "near-spheres: ε {eps_round}"
     );
     assert!(

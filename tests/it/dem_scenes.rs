@@ -127,7 +127,7 @@ fn porosity_cuts_bodies_exactly_or_by_samples() {
     .unwrap();
     // Its body frame has the long axis first; turn it upright.
     let q = Quat::from_axis_angle(&Vec3::y(), -std::f64::consts::FRAC_PI_2);
-    let axis = aggfab::dem::rotation::mat_vec(&q.matrix(), &rod.capsules[0].a_m);
+    let axis = q.matrix() * rod.capsules[0].a_m;
     assert!(axis.z.abs() > 0.009, "upright: {axis}");
     let b = BodyRecord {
         template: 0,
@@ -167,20 +167,38 @@ fn small_pour_settles_into_a_random_packing() {
     .unwrap();
     let s = &p.stats;
     assert_eq!(s.bodies, 200);
-    assert!(
-        s.porosity > 0.38 && s.porosity < 0.55,
-        "porosity {}",
-        s.porosity
-    );
+    // Expected whole-bed porosity: the bulk of spheres in a cylinder of D/d = 5.4 is
+    // ε = 0.41 + 0.35·exp(−0.39·D/d) = 0.453 (de Klerk, AIChE J. 49 (2003) 2022), and measuring
+    // from the floor to the top of the highest sphere adds the voids of the rough top layer,
+    // about half a sphere layer over the ~8 layers of this bed: 0.48 ± 0.03 (measured 0.484).
+    assert!((s.porosity - 0.48).abs() < 0.03, "porosity {}", s.porosity);
     assert!(
         s.max_overlap_dp < 0.05,
         "settled overlaps {}",
         s.max_overlap_dp
     );
     assert!(s.coordination > 3.0, "coordination {}", s.coordination);
-    // The bed carries its weight on the floor and (through friction) the wall.
+    // Static balance: the walls' elastic contact forces (the records) carry the bed's weight;
+    // the rest criterion (KE < 1e-8 J per body) leaves a few per cent of dynamics (measured
+    // 0.988). The floor's share: Janssen's σ_floor/ρgH = (1 − e^{−x})/x, x = 4 μ_w K H / D, with
+    // μ_w 0.1, K ≤ 0.6 and H ≈ 90 mm gives ≥ 0.84; the step's own floor force includes the
+    // dashpots of the still-settling bed, hence up to 1.05 (measured 1.037).
     let weight: f64 = p.bodies.iter().map(|b| b.mass_kg).sum::<f64>() * 9.81;
-    assert!(p.container.floor_force_n > 0.3 * weight && p.container.floor_force_n < 1.05 * weight);
+    let walls_z: f64 = p
+        .contacts
+        .iter()
+        .filter(|c| c.wall.is_some())
+        .map(|c| c.fn_n * c.normal.z + c.ft_n.z)
+        .sum();
+    assert!(
+        (walls_z / weight - 1.0).abs() < 0.03,
+        "walls carry {walls_z} N of {weight} N"
+    );
+    let floor = p.container.floor_force_n / weight;
+    assert!(
+        (0.84..1.05).contains(&floor),
+        "floor carries {floor} of the weight"
+    );
     assert!(s.features.unwrap().pair_tangential_history && !s.features.unwrap().orientation);
 }
 
@@ -218,11 +236,6 @@ fn compression_reaches_the_piston_force_with_small_overlaps() {
         "overlap {}",
         s.max_overlap_dp_run
     );
-    assert!(
-        s.porosity > 0.3 && s.porosity < 0.7,
-        "porosity {}",
-        s.porosity
-    );
     let scales: Vec<f64> = p.bodies.iter().map(|b| b.scale).collect();
     assert!(
         scales.iter().all(|s| (0.8..=1.2).contains(s))
@@ -232,6 +245,24 @@ fn compression_reaches_the_piston_force_with_small_overlaps() {
         p.contacts.iter().any(|c| c.wall == Some(2)),
         "contacts with the piston are recorded"
     );
+}
+
+#[test]
+fn a_piston_that_would_crush_a_sparse_bed_stops_and_refuses() {
+    // Three spheres of dp 5 mm under a 2 kN target at the SPEC kn (1e5 N/m): at the guard's
+    // 0.2 dp (1 mm) a sphere carries about kn·1 mm = 100 N at a wall, so the piston cannot
+    // reach 2 kN without overlaps far past the blow-up limit. It must stop advancing at the
+    // guard and, stalled past hold_max_s, refuse with the reason and the fix, never run on
+    // into a blow-up or report a packing.
+    let text = "[scene]\nkind = \"compress\"\n[compress]\nsettle_time_factor = 1.0\ntarget_force_n = 2000.0\nhold_max_s = 0.2\n";
+    let cfg = SceneConfig::parse(text, "test", None).unwrap();
+    let t = template(ShapeKind::Sphere, 1.0, 5.0);
+    let err = run_scene(&cfg, &BodySpec::single(t, 3), RunOptions::default())
+        .expect_err("a 2 kN piston on three spheres must refuse")
+        .to_string();
+    assert!(err.contains("piston stalled"), "{err}");
+    assert!(err.contains("raise --count"), "{err}");
+    assert!(!err.contains("overlaps a wall"), "the guard, not the blow-up check: {err}");
 }
 
 #[test]

@@ -150,3 +150,86 @@ fn ar_one_is_a_sphere_for_every_kind() {
         );
     }
 }
+
+/// A point on segment `p + s·d`, `s` in [0, 1].
+fn on(p: &aggfab::dem::Vec3, d: &aggfab::dem::Vec3, s: f64) -> aggfab::dem::Vec3 {
+    p + d * s
+}
+
+fn vec3_strategy(scale: f64) -> impl Strategy<Value = aggfab::dem::Vec3> {
+    (-scale..scale, -scale..scale, -scale..scale)
+        .prop_map(|(x, y, z)| aggfab::dem::Vec3::new(x, y, z))
+}
+
+/// A convex polygon (counter-clockwise) whose interior angles are all ≥ 60°: `n` points on
+/// an ellipse at jittered, evenly spread angles (no arc over 120°, so no corner the offset's
+/// miter limit clips).
+fn convex_polygon() -> impl Strategy<Value = Vec<[f64; 2]>> {
+    (
+        5usize..12,
+        1.0f64..20.0,
+        0.5f64..1.0,
+        prop::collection::vec(-0.4f64..0.4, 12),
+    )
+        .prop_map(|(n, a, ratio, jitter)| {
+            (0..n)
+                .map(|i| {
+                    let t = std::f64::consts::TAU * (i as f64 + jitter[i]) / n as f64;
+                    [a * t.cos(), a * ratio * t.sin()]
+                })
+                .collect()
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// The DEM's closest points of two capsule axes (Lumelsky/Ericson) against a brute-force
+    /// search: never farther than the best of a 400 × 400 grid of point pairs, and no nearer
+    /// than that grid's minimum less its resolution (`(|d1| + |d2|)/400`, the most a grid
+    /// point can be from the true closest pair). Segments of any length down to a point, at
+    /// any angle (parallel ones included by a biased draw).
+    #[test]
+    fn capsule_closest_points_match_brute_force(
+        p1 in vec3_strategy(10.0),
+        d1 in vec3_strategy(10.0),
+        p2 in vec3_strategy(10.0),
+        d2 in vec3_strategy(10.0),
+        parallel in any::<bool>(),
+        point in 0u8..4,
+    ) {
+        let d1 = if point == 0 { aggfab::dem::Vec3::zeros() } else { d1 };
+        let d2 = if parallel { d1 * 0.7 } else if point == 1 { aggfab::dem::Vec3::zeros() } else { d2 };
+        let (s, t) = aggfab::dem::segment::closest_parameters(&p1, &d1, &p2, &d2);
+        prop_assert!((0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&t));
+        let d = (on(&p1, &d1, s) - on(&p2, &d2, t)).norm();
+        let n = 400;
+        let mut best = f64::INFINITY;
+        for i in 0..=n {
+            let a = on(&p1, &d1, i as f64 / n as f64);
+            for j in 0..=n {
+                best = best.min((a - on(&p2, &d2, j as f64 / n as f64)).norm());
+            }
+        }
+        let h = (d1.norm() + d2.norm()) / n as f64;
+        prop_assert!(d <= best + 1e-9, "closest {d} > grid {best}");
+        prop_assert!(d >= best - h - 1e-9, "closest {d} < grid {best} − {h}");
+    }
+
+    /// The slicer's polygon offset undoes itself on convex layers: growing by δ and shrinking
+    /// by δ (mitred joins) gives back the polygon, to i_overlay's snapping (the symmetric
+    /// difference is below 1e-4 of the area).
+    #[test]
+    fn polygon_offset_out_then_in_is_the_identity(
+        poly in convex_polygon(),
+        delta in 0.05f64..3.0,
+    ) {
+        use aggfab::slicer::polygon::{Island, intersect, offset, total_area};
+        let p = vec![Island { contour: poly, holes: vec![] }];
+        let q = offset(&offset(&p, delta), -delta);
+        let (ap, aq) = (total_area(&p), total_area(&q));
+        let common = total_area(&intersect(&p, &q));
+        let sym = ap + aq - 2.0 * common;
+        prop_assert!(sym <= 1e-4 * ap, "symmetric difference {sym} mm² of {ap} mm²");
+    }
+}

@@ -36,11 +36,12 @@ fn names(v: &Value, key: &str) -> Vec<String> {
         .collect()
 }
 
-/// A small scene: the study tetrahedron, a 30-body compression at the fast preset.
+/// A small scene: the study tetrahedron, a 60-body compression at the fast preset (30 bodies
+/// are one sparse layer in the fast cylinder: the piston then stalls on a few columns).
 fn scene_text(goals: &str, infill: f64, load_kpa: f64) -> String {
     format!(
         "goals = [{goals}]\nfidelity = \"fast\"\n[part]\nshape = \"tetrahedron\"\ndp_mm = 3.0\nedge_mm = 20.0\n\
-[print]\ninfill = {infill}\n[packing]\nscene = \"compress\"\ncount = 30\n[verdict]\ndesign_load_kpa = {load_kpa}\n"
+[print]\ninfill = {infill}\n[packing]\nscene = \"compress\"\ncount = 60\n[verdict]\ndesign_load_kpa = {load_kpa}\n"
     )
 }
 
@@ -148,7 +149,7 @@ fn an_interrupted_run_keeps_finished_stages_and_resumes_from_them() {
     let out = dir.path().join("out");
     // A packing large enough to be killed in the middle of.
     let text = scene_text("\"compensated_stl\", \"verdict\"", 0.5, 700.0)
-        .replace("count = 30", "count = 400");
+        .replace("count = 60", "count = 400");
     std::fs::write(&scene, text).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_aggfab"))
         .args([

@@ -47,7 +47,7 @@ fn the_report_renders_in_headless_chromium() {
     std::fs::write(
         &scene,
         "goals = [\"report\"]\nfidelity = \"fast\"\n[part]\nshape = \"tetrahedron\"\ndp_mm = 3.0\nedge_mm = 20.0\n\
-[packing]\nscene = \"compress\"\ncount = 30\n[verdict]\ndesign_load_kpa = 700.0\n",
+[packing]\nscene = \"compress\"\ncount = 60\n[verdict]\ndesign_load_kpa = 700.0\n",
     )
     .unwrap();
     let out = dir.path().join("out");

@@ -30,6 +30,14 @@ use std::time::Instant;
 /// The piston holds its target when its force is within this fraction of it.
 pub const FORCE_TOLERANCE: f64 = 0.02;
 
+/// Deepest overlap, in capsule diameters, at which the piston stops advancing: two thirds of the
+/// blow-up limit, four times the 0.05 dp that SPEC §4 warns at. A thin or sparse bed can put the whole piston force on one column of
+/// contacts, whose overlap `F*/kn` the servo would otherwise drive past any physical meaning
+/// (one merged wall contact of a tetrahedron's vertex at the SPEC kn and 500 N: 1.7 dp). The
+/// piston waits at this depth for the bed to rearrange; if it stays stalled longer than the
+/// hold limit the run refuses (see [`SceneRun::advance_phase`]).
+pub const PISTON_OVERLAP_GUARD_DP: f64 = BLOWUP_OVERLAP_FRACTION * 2.0 / 3.0;
+
 /// Wall ids of a scene (also [`crate::dem::ContactRecord::wall`]).
 pub const FLOOR_WALL: usize = 0;
 pub const CYLINDER_WALL: usize = 1;
@@ -78,6 +86,9 @@ pub struct Piston {
     pub hold_min_s: f64,
     pub hold_max_s: f64,
     pub stiffening: Option<Stiffening>,
+    /// Time the overlap guard ([`PISTON_OVERLAP_GUARD_DP`]) has held it back while it was
+    /// short of the target, s.
+    pub stalled_s: f64,
 }
 
 /// Where a scene is: everything besides the simulation that a checkpoint must restore.
@@ -352,6 +363,7 @@ impl SceneRun {
                     hold_min_s: 0.0,
                     hold_max_s: l.hold_max_s,
                     stiffening: None,
+                    stalled_s: 0.0,
                 },
                 stiffen,
             )));
@@ -367,6 +379,7 @@ impl SceneRun {
                     hold_min_s: c.hold_s,
                     hold_max_s: c.hold_max_s,
                     stiffening: None,
+                    stalled_s: 0.0,
                 },
                 None,
             )
@@ -430,6 +443,10 @@ impl SceneRun {
         }
         let err = ((p.target_force_n - f) / p.target_force_n).clamp(-1.0, 1.0);
         p.v_m_per_s = -p.speed_max_m_per_s * err;
+        if p.v_m_per_s < 0.0 && self.sim.last.max_overlap_dp > PISTON_OVERLAP_GUARD_DP {
+            p.v_m_per_s = 0.0;
+            p.stalled_s += dt;
+        }
         p.z_m += p.v_m_per_s * dt;
         let (z, v) = (p.z_m, p.v_m_per_s);
         self.sim.set_wall(
@@ -443,7 +460,7 @@ impl SceneRun {
     }
 
     /// Advances the scene's phase logic before a step. Returns false when done.
-    fn advance_phase(&mut self) -> Result<bool> {
+    pub(crate) fn advance_phase(&mut self) -> Result<bool> {
         let t = self.sim.time_s();
         match self.state.phase {
             Phase::Done => return Ok(false),
@@ -509,6 +526,15 @@ impl SceneRun {
                     if within || f > p.target_force_n {
                         self.state.phase = Phase::Hold;
                         self.state.phase_start_s = t;
+                    } else if p.stalled_s > p.hold_max_s {
+                        return Err(Error::numerical(
+                            "compression",
+                            format!(
+                                "the piston stalled for {:.3} s at {f:.1} N of its {:.1} N target: the deepest contact overlap reached {:.2} capsule diameters (the piston stops at {PISTON_OVERLAP_GUARD_DP:.2}), so the load rests on a few contacts: the bed is too thin or too sparse for the piston",
+                                p.stalled_s, p.target_force_n, self.sim.last.max_overlap_dp
+                            ),
+                            "raise --count (or the bed height), lower the target force or design load, or raise kn_n_per_m",
+                        ));
                     } else if p.z_m <= 0.0 {
                         return Err(Error::numerical(
                             "compression",

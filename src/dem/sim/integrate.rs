@@ -395,8 +395,8 @@ pub(super) fn place_capsules(
     }
     let r = bd.q.matrix();
     for (slot, c) in slots.iter_mut().zip(&t.capsules) {
-        let a = kb.x + crate::dem::rotation::mat_vec(&r, &(c.a_m * s));
-        let b = kb.x + crate::dem::rotation::mat_vec(&r, &(c.b_m * s));
+        let a = kb.x + r * (c.a_m * s);
+        let b = kb.x + r * (c.b_m * s);
         *slot = CapsuleWorld {
             a,
             b,

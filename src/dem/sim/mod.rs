@@ -427,8 +427,8 @@ impl Sim {
             Vec3::zeros()
         };
         let r = q.matrix();
-        let lb = super::rotation::mat_t_vec(&r, &w);
-        let l = super::rotation::mat_vec(&r, &lb.component_mul(&inertia));
+        let lb = r.tr_mul(&w);
+        let l = r * lb.component_mul(&inertia);
         let g = self.params.gravity_m_per_s2;
         let ke = 0.5 * m * v.norm_squared() + 0.5 * w.dot(&l);
         self.energy_in_j += ke - m * g.dot(&x);

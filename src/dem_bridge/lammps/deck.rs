@@ -357,7 +357,7 @@ pub fn body_spheres(deck: &Deck, i: usize) -> Vec<(Vec3, f64, f64)> {
     g.spheres
         .iter()
         .map(|sp| {
-            let p = ins.position_m + crate::dem::rotation::mat_vec(&r, &(sp.centre_m * s));
+            let p = ins.position_m + r * (sp.centre_m * s);
             (p, sp.radius_m * s, sp.mass_kg * s * s * s)
         })
         .collect()

@@ -231,3 +231,123 @@ fn orientation_of(spec: &BodySpec, template: usize, q: Quat) -> Quat {
         q.normalized()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::BodyTemplate;
+    use crate::geometry::{Resolution, Shape, ShapeKind};
+
+    /// Every built-in shape at its study AR (the tetrahedron as printed), dp 5 mm.
+    fn templates() -> Vec<(ShapeKind, BodyTemplate)> {
+        [
+            (ShapeKind::Sphere, 1.0),
+            (ShapeKind::Tetrapod, 4.5),
+            (ShapeKind::Dolos, 3.0),
+            (ShapeKind::Tetrahedron, 20.0 / 3.0 + 1.0),
+            (ShapeKind::Star, 3.0),
+            (ShapeKind::Cross, 3.0),
+        ]
+        .into_iter()
+        .map(|(k, ar)| {
+            let dp = if k == ShapeKind::Tetrahedron {
+                3.0
+            } else {
+                5.0
+            };
+            let s = Shape::build(k, ar, dp).unwrap();
+            (
+                k,
+                BodyTemplate::from_shape(&s, 1000.0, Resolution::Coarse).unwrap(),
+            )
+        })
+        .collect()
+    }
+
+    /// The bodies a real run holds right after `insert`ing (its phase logic, before any step).
+    fn compare(cfg: &SceneConfig, spec: &BodySpec, plan: &ScenePlan, name: &str) {
+        let mut run = SceneRun::new(cfg, spec, plan.seed, Fidelity::Paper).unwrap();
+        assert_eq!(
+            run.state.container_radius_m, plan.container_radius_m,
+            "{name}"
+        );
+        let mut seen = 0;
+        for batch in &plan.batches {
+            while run.sim.steps() < batch.step {
+                run.advance_phase().unwrap();
+                run.sim.step().unwrap();
+            }
+            run.advance_phase().unwrap();
+            assert_eq!(
+                run.sim.n_bodies(),
+                batch.first + batch.count,
+                "{name}: batch size"
+            );
+            for (k, want) in plan.bodies[batch.first..batch.first + batch.count]
+                .iter()
+                .enumerate()
+            {
+                let i = batch.first + k;
+                assert_eq!(
+                    run.sim.position(i),
+                    want.position_m,
+                    "{name}: body {i} position"
+                );
+                assert_eq!(
+                    run.sim.velocity(i),
+                    want.velocity_m_per_s,
+                    "{name}: body {i} velocity"
+                );
+                assert_eq!(
+                    run.sim.orientation(i),
+                    want.orientation,
+                    "{name}: body {i} orientation"
+                );
+                assert_eq!(
+                    run.sim.body_state(i).scale,
+                    want.scale,
+                    "{name}: body {i} scale"
+                );
+                assert_eq!(
+                    run.sim.body_state(i).template,
+                    want.template,
+                    "{name}: body {i} template"
+                );
+            }
+            seen += batch.count;
+            run.sim.step().unwrap();
+        }
+        assert_eq!(seen, spec.count, "{name}");
+    }
+
+    #[test]
+    fn the_deck_planners_bodies_equal_a_real_scene_runs_for_every_built_in_shape() {
+        for (kind, t) in templates() {
+            // Compression: the whole lattice (the lopsided tetrahedron needs the reach rule
+            // that the planner's own copy once lacked).
+            let cfg = SceneConfig::parse(
+                "[scene]\nkind = \"compress\"\n[compress]\nlattice_gap_dp = 1.5\n",
+                "test",
+                None,
+            )
+            .unwrap();
+            let spec = BodySpec::single(t.clone(), 40);
+            let plan = plan_scene(&cfg, &spec, 3, None).unwrap();
+            compare(&cfg, &spec, &plan, &format!("compress {}", kind.name()));
+            // Pour: two batches of 3 × 3 and the start of a third, at their steps. A batch can
+            // differ only where a collision moved a body across a site's rejection boundary
+            // (module doc); 0.2 s apart, the previous batch has fallen ~200 mm, far below
+            // the 4 bounding radii the insertion looks at, so every batch must be aggfab's.
+            let cfg = SceneConfig::parse(
+                "[scene]\nkind = \"pour\"\n[pour]\ninsertion_height_mm = 500.0\nbatch_interval_s = 0.2\n",
+                "test",
+                None,
+            )
+            .unwrap();
+            let spec = BodySpec::single(t, 20);
+            let plan = plan_scene(&cfg, &spec, 3, None).unwrap();
+            assert_eq!(plan.batches.len(), 3);
+            compare(&cfg, &spec, &plan, &format!("pour {}", kind.name()));
+        }
+    }
+}
