@@ -28,7 +28,8 @@ use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::forces::DistributionType;
 use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, validate};
-use aggfab::dem_bridge::verdict::study_strength;
+use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
 use aggfab::geometry::{Resolution, Shape, ShapeKind, ShapeRequest, measure, resolve};
 use aggfab::report::plot::{Figure, Series, Style, render_svg};
 use serde::{Deserialize, Serialize};
@@ -181,6 +182,7 @@ fn run(job: &Job, threads: usize) -> Record {
         strength: study_strength(),
         powder_bed: false,
         resolution: Resolution::Standard,
+        strength_options: StrengthOptions::of(StrengthModel::Fast),
     };
     let v = validate(&req, None).unwrap_or_else(|e| panic!("{}: {e}", job.case));
     let wall_s = t0.elapsed().as_secs_f64();

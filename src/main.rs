@@ -12,7 +12,7 @@ use std::process::ExitCode;
     about = "Design, slice, fire and test 3D-printed ceramic aggregates",
     long_about = "aggfab carries an engineered aggregate (tetrapod, dolos, tetrahedron, star...) from shape to \
 verdict: geometry and STL, FDM slicing for ceramic feedstock, debinding and sintering, shrinkage \
-pre-compensation, and a DEM packing checked against the material strength.\n\n\
+pre-compensation, a DEM packing, and each particle's local stress and Weibull failure under the design load.\n\n\
 Exit status: 0 success, 2 bad usage or bad input (the message names the field and the fix), 1 internal failure."
 )]
 struct Cli {
@@ -34,8 +34,10 @@ enum Command {
     Compensate(cli::compensate::CompensateArgs),
     /// Pour or compress a packing of aggregates with the DEM (SPEC §4).
     Pack(Box<cli::pack::PackArgs>),
-    /// Pack the sintered aggregates and judge their stress tail against the material strength.
+    /// Pack the sintered aggregates and judge the expected share that breaks (local stress, Weibull).
     Validate(Box<cli::validate::ValidateArgs>),
+    /// One particle under given contact loads: peak tensile stress, where, failure probability.
+    Strength(Box<cli::strength::StrengthArgs>),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
         Command::Compensate(args) => cli::compensate::run(args),
         Command::Pack(args) => cli::pack::run(*args),
         Command::Validate(args) => cli::validate::run(*args),
+        Command::Strength(args) => cli::strength::run(*args),
     });
     match outcome {
         Ok(Ok(())) => ExitCode::SUCCESS,

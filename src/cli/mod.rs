@@ -16,6 +16,7 @@ pub mod run;
 pub mod shape;
 pub mod shape_args;
 pub mod slice;
+pub mod strength;
 pub mod thermal;
 pub mod validate;
 

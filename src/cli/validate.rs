@@ -1,10 +1,11 @@
-//! `aggfab validate`: pack the sintered aggregates and judge their stress tail against the
-//! material strength.
+//! `aggfab validate`: pack the sintered aggregates, compute each particle's local stress under
+//! the design load and judge the expected share of broken particles (Weibull).
 
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, Validation, validate};
-use aggfab::dem_bridge::verdict::{StrengthProfile, study_strength};
+use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::verdict::{StrengthOptions, StrengthProfile, WorstParticle, study_strength};
 use aggfab::dem_bridge::{export, plots};
 use aggfab::geometry::{self, Capsule, Resolution, ShapeKind};
 use aggfab::{Error, Result};
@@ -19,7 +20,11 @@ use std::path::{Path, PathBuf};
 shrinkage when given (--shrinkage-ld-pct/--shrinkage-pd-pct, or read from a thermal/compensate JSON with \
 --sintered-from); a compensated print sinters to nominal size, so without shrinkage the shape packs as designed. \
 --sintered-from also accepts a JSON with a \"capsules\" list (e.g. `aggfab shape --json`), packed as it is.\n\
-The strength comes from the material profile's [strength] section (default: the study feedstock).\n\
+The strength comes from the material profile's [strength] section (default: the study feedstock): Weibull \
+modulus, characteristic strength and its test, elastic constants. Each particle's peak tensile stress under its \
+contact forces (frame model, or FE for the worst with --strength-model paper) gives its failure probability; the \
+verdict passes when the expected broken share at the design load is below the profile's allowed share \
+(docs/strength.md).\n\
 Examples:\n  aggfab validate --shape tetrapod --ar 4.5 --volume 733 --scene pour --design-load-kpa 700 --json\n  \
 aggfab validate --shape star --ar 3 --dp 5 --scene compress --fidelity standard --out star-run/\n  \
 aggfab validate --shape tetrahedron --sintered-from compensate.json --design-load-kpa 700\n\
@@ -75,6 +80,15 @@ pub struct ValidateArgs {
     /// fast | standard | paper
     #[arg(long, default_value = "standard", value_parser = super::parse_arg::<Fidelity>)]
     pub fidelity: Fidelity,
+    /// Particle stresses: fast (frame of Timoshenko beams on the capsule skeleton) or paper (FE
+    /// of the worst --fe-top-n bodies by the fast model); default: paper at --fidelity paper,
+    /// else fast
+    #[arg(long = "strength-model", value_name = "MODEL", value_parser = super::parse_arg::<StrengthModel>)]
+    pub strength_model: Option<StrengthModel>,
+    /// With --strength-model paper: how many bodies (largest fast failure probability first) FE
+    /// re-analyses
+    #[arg(long = "fe-top-n", value_name = "N", default_value_t = aggfab::dem_bridge::verdict::DEFAULT_FE_TOP_N)]
+    pub fe_top_n: usize,
     #[arg(long)]
     pub threads: Option<usize>,
     #[arg(long, default_value_t = 1)]
@@ -115,7 +129,7 @@ struct SinteredFrom {
     pd: Option<[f64; 3]>,
 }
 
-/// The JSON line `aggfab validate --json` prints (issue 5's keys first).
+/// The JSON line `aggfab validate --json` prints (issue 5's keys first, then issue 12's).
 #[derive(Serialize)]
 struct Summary<'a> {
     porosity: f64,
@@ -125,8 +139,14 @@ struct Summary<'a> {
     dist_type: Option<&'static str>,
     max_stress_ratio: f64,
     q999_stress_ratio: f64,
-    safety_factor: f64,
+    /// Load at which 0.1 % break over the design load (null: never reached).
+    safety_factor: Option<f64>,
     pass: bool,
+    strength_model: &'a str,
+    broken_fraction: f64,
+    load_at_0p1pct_broken_kpa: Option<f64>,
+    load_at_1pct_broken_kpa: Option<f64>,
+    worst_particles: &'a [WorstParticle],
     bodies: usize,
     contacts: usize,
     wall_s: f64,
@@ -219,6 +239,18 @@ fn body_source(args: &ValidateArgs) -> Result<BodySource> {
     })
 }
 
+/// The strength model: the flag, or paper at the paper fidelity.
+fn strength_options(args: &ValidateArgs) -> StrengthOptions {
+    let model = args.strength_model.unwrap_or(match args.fidelity {
+        Fidelity::Paper => StrengthModel::Paper,
+        _ => StrengthModel::Fast,
+    });
+    StrengthOptions {
+        fe_top_n: args.fe_top_n,
+        ..StrengthOptions::of(model)
+    }
+}
+
 pub fn run(args: ValidateArgs) -> Result<()> {
     let strength: StrengthProfile = match &args.material {
         Some(p) => StrengthProfile::from_file(p)?,
@@ -234,6 +266,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             args.design_load_kpa,
             &strength,
             args.powder_bed,
+            &strength_options(&args),
         )?;
         return report(&args, &v, Some(&import));
     }
@@ -259,6 +292,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         strength,
         powder_bed: args.powder_bed,
         resolution: Resolution::Standard,
+        strength_options: strength_options(&args),
     };
     if let Some(dir) = &args.lammps_deck {
         return super::lammps::write(dir, &args, &req);
@@ -287,7 +321,7 @@ fn report(
         })?;
     }
     let outputs = match &args.out {
-        Some(dir) => write_outputs(dir, &v)?,
+        Some(dir) => write_outputs(dir, v, args)?,
         None => Vec::new(),
     };
     let a = &v.analysis;
@@ -304,6 +338,11 @@ fn report(
         q999_stress_ratio: v.verdict.q999_stress_ratio,
         safety_factor: v.verdict.safety_factor,
         pass: v.verdict.pass,
+        strength_model: &v.verdict.strength_model,
+        broken_fraction: v.verdict.broken_fraction,
+        load_at_0p1pct_broken_kpa: v.verdict.load_at_0p1pct_broken_kpa,
+        load_at_1pct_broken_kpa: v.verdict.load_at_1pct_broken_kpa,
+        worst_particles: &v.verdict.worst_particles,
         bodies: a.bodies,
         contacts: a.contacts,
         wall_s: v.packing.stats.wall_s,
@@ -362,27 +401,37 @@ fn report(
         v.verdict.q999_stress_ratio
     );
     let vd = &v.verdict;
+    let kpa = |x: Option<f64>| x.map_or("never".to_string(), |l| format!("{l:.0} kPa"));
     outln!(
-        "  verdict     {} — safety factor {:.2} (strength {:.1} MPa vs 99.9 % stress {:.2} MPa at {} kPa; max {:.2} MPa){}",
+        "  verdict     {} — expected broken share {:.3e} at {} kPa (allowed {}); 0.1 % break at {}, 1 % at {}; safety factor {} ({} model)",
         if vd.pass { "PASS" } else { "FAIL" },
-        vd.safety_factor,
-        vd.strength_mpa,
-        vd.stress_q999_mpa,
+        vd.broken_fraction,
         vd.design_load_kpa,
-        vd.stress_max_mpa,
-        if vd.failing_bodies.is_empty() {
-            String::new()
-        } else {
-            format!(", {} bodies over strength", vd.failing_bodies.len())
-        }
+        vd.allowed_broken_fraction,
+        kpa(vd.load_at_0p1pct_broken_kpa),
+        kpa(vd.load_at_1pct_broken_kpa),
+        vd.safety_factor.map_or("—".to_string(), |s| format!("{s:.2}")),
+        vd.strength_model
     );
+    for w in vd.worst_particles.iter().take(3) {
+        outln!(
+            "  worst       body {} ({}): peak tensile {:.1} MPa at the {} (averaged {:.2} MPa, ×{:.0}), P_f {:.3e}",
+            w.body,
+            w.shape,
+            w.peak_tensile_stress_mpa,
+            w.peak_region,
+            w.averaged_stress_mpa,
+            w.peak_to_averaged,
+            w.failure_probability
+        );
+    }
     for o in &summary.outputs {
         outln!("  wrote       {o}");
     }
     Ok(())
 }
 
-fn write_outputs(dir: &Path, v: &Validation) -> Result<Vec<String>> {
+fn write_outputs(dir: &Path, v: &Validation, args: &ValidateArgs) -> Result<Vec<String>> {
     let mut out = Vec::new();
     let json = serde_json::to_vec_pretty(v)
         .map_err(|e| Error::Internal(format!("encoding the analysis: {e}")))?;
@@ -394,6 +443,13 @@ fn write_outputs(dir: &Path, v: &Validation) -> Result<Vec<String>> {
     out.push(p.display().to_string());
     let p = dir.join("contacts.vtk");
     export::write_contacts_vtk(&p, &v.packing)?;
+    out.push(p.display().to_string());
+    let p = dir.join("worst_particles.vtk");
+    v.detail
+        .write_worst_vtk(&p, &v.verdict, &strength_options(args))?;
+    out.push(p.display().to_string());
+    let p = dir.join("broken_fraction.svg");
+    aggfab::output::write_bytes_atomic(&p, &[], plots::broken_fraction_svg(&v.verdict)?.as_bytes())?;
     out.push(p.display().to_string());
     for (name, svg) in plots::figures(&v.packing, &v.analysis)? {
         let p = dir.join(format!("{name}.svg"));

@@ -23,7 +23,7 @@ pub use import::{ImportReport, Imported, import};
 pub use plan::{ScenePlan, plan_scene};
 
 use super::validate::{BridgePreset, PreparedScene, Validation};
-use super::verdict::{StrengthProfile, judge};
+use super::verdict::{StrengthOptions, StrengthProfile, judge};
 use crate::dem::scene::BodySpec;
 use crate::error::{Error, Result};
 use std::path::Path;
@@ -58,6 +58,7 @@ pub fn validate_from_lammps(
     design_load_kpa: f64,
     strength: &StrengthProfile,
     powder_bed: bool,
+    opts: &StrengthOptions,
 ) -> Result<(Validation, ImportReport)> {
     strength.validate("material profile")?;
     let imported = import(dir)?;
@@ -75,12 +76,13 @@ pub fn validate_from_lammps(
         ));
     }
     let analysis = super::analysis::analyse(&imported.packing, deck.sphericity);
-    let verdict = judge(
+    let (verdict, detail) = judge(
         &imported.packing,
         &analysis,
         design_load_kpa,
         strength,
         powder_bed,
+        opts,
     )?;
     Ok((
         Validation {
@@ -93,6 +95,7 @@ pub fn validate_from_lammps(
             analysis,
             verdict,
             packing: imported.packing,
+            detail,
         },
         imported.report,
     ))

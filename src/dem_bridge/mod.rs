@@ -6,6 +6,7 @@ pub mod forces;
 pub mod lammps;
 pub mod plots;
 pub mod sintered;
+pub mod strength;
 pub mod stress;
 pub mod structure;
 pub mod validate;

@@ -115,3 +115,46 @@ pub fn porosity_profile(packing: &Packing, slice_m: f64) -> (Vec<f64>, Vec<f64>)
         })
         .unzip()
 }
+
+/// The expected share of broken particles against the design load (issue 12), on a log axis,
+/// with the design load and the allowed share marked.
+pub fn broken_fraction_svg(v: &super::verdict::Verdict) -> Result<String> {
+    let pts: Vec<_> = v
+        .broken_fraction_curve
+        .iter()
+        .filter(|p| p.broken_fraction > 0.0)
+        .collect();
+    let x: Vec<f64> = pts.iter().map(|p| p.load_kpa).collect();
+    let y: Vec<f64> = pts.iter().map(|p| p.broken_fraction).collect();
+    let (lo, hi) = (
+        y.iter().copied().fold(f64::INFINITY, f64::min).min(v.allowed_broken_fraction),
+        y.iter().copied().fold(0.0, f64::max).max(v.allowed_broken_fraction),
+    );
+    let (x0, x1) = (
+        x.first().copied().unwrap_or(0.0).min(v.design_load_kpa),
+        x.last().copied().unwrap_or(1.0).max(v.design_load_kpa),
+    );
+    let fig = Figure::new(
+        format!(
+            "Expected broken share against load ({} model, {} particles)",
+            v.strength_model, v.particles_analysed
+        ),
+        "vertical load, kPa",
+        "expected share of particles broken",
+    )
+    .log_y()
+    .with(Series::new("Weibull, per-particle local stress", x, y, Style::Line))
+    .with(Series::new(
+        format!("design load {} kPa", v.design_load_kpa),
+        vec![v.design_load_kpa, v.design_load_kpa],
+        vec![lo, hi],
+        Style::Line,
+    ))
+    .with(Series::new(
+        format!("allowed share {}", v.allowed_broken_fraction),
+        vec![x0, x1],
+        vec![v.allowed_broken_fraction; 2],
+        Style::Line,
+    ));
+    render_svg(&fig)
+}

@@ -2,7 +2,7 @@
 
 use super::analysis::{PackingAnalysis, analyse};
 use super::sintered::{AnisotropicScale, SinteredShape, sinter};
-use super::verdict::{StrengthProfile, Verdict, judge};
+use super::verdict::{Detail, StrengthOptions, StrengthProfile, Verdict, judge};
 use crate::dem::scene::{BodySpec, Progress, RunOptions};
 use crate::dem::{self, BodyTemplate, Packing, SceneConfig, SceneKind};
 use crate::error::{Error, Result};
@@ -96,6 +96,8 @@ pub struct ValidateRequest {
     pub strength: StrengthProfile,
     pub powder_bed: bool,
     pub resolution: Resolution,
+    /// How the verdict computes each particle's stress.
+    pub strength_options: StrengthOptions,
 }
 
 /// Everything a validation produced.
@@ -111,6 +113,9 @@ pub struct Validation {
     pub verdict: Verdict,
     #[serde(skip)]
     pub packing: Packing,
+    /// The per-body strength results behind the verdict (exports).
+    #[serde(skip)]
+    pub detail: Detail,
 }
 
 /// Narrowest compression cylinder, in volume-equivalent diameters: near-spherical bodies
@@ -141,12 +146,13 @@ pub fn validate(
 ) -> Result<Validation> {
     let p = pack(req, progress)?;
     let analysis = analyse(&p.packing, p.sphericity);
-    let verdict = judge(
+    let (verdict, detail) = judge(
         &p.packing,
         &analysis,
         req.design_load_kpa,
         &req.strength,
         req.powder_bed,
+        &req.strength_options,
     )?;
     Ok(Validation {
         body_name: p.body_name,
@@ -158,6 +164,7 @@ pub fn validate(
         analysis,
         verdict,
         packing: p.packing,
+        detail,
     })
 }
 

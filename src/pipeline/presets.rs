@@ -17,6 +17,8 @@ pub struct Preset {
     pub thermal: thermal::Fidelity,
     /// DEM and packing size (the bridge's preset).
     pub dem: crate::dem::Fidelity,
+    /// Particle stresses of the verdict: frame model, or FE for the worst (issue 12).
+    pub strength: crate::dem_bridge::strength::StrengthModel,
     /// One sentence on what the preset trades.
     pub trade: &'static str,
 }
@@ -29,21 +31,24 @@ impl Preset {
                 geometry: Resolution::Coarse,
                 thermal: thermal::Fidelity::Empirical,
                 dem: crate::dem::Fidelity::Fast,
-                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), empirical shrinkage table (no sintering kinetics), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling)",
+                strength: crate::dem_bridge::strength::StrengthModel::Fast,
+                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), empirical shrinkage table (no sintering kinetics), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling), frame-model particle stresses",
             },
             Fidelity::Standard => Preset {
                 fidelity: f,
                 geometry: Resolution::Standard,
                 thermal: thermal::Fidelity::Kinetic,
                 dem: crate::dem::Fidelity::Standard,
-                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20)",
+                strength: crate::dem_bridge::strength::StrengthModel::Fast,
+                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20), frame-model particle stresses",
             },
             Fidelity::Paper => Preset {
                 fidelity: f,
                 geometry: Resolution::Fine,
                 thermal: thermal::Fidelity::Kinetic,
                 dem: crate::dem::Fidelity::Paper,
-                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt)",
+                strength: crate::dem_bridge::strength::StrengthModel::Paper,
+                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt), FE stresses of the 10 worst particles",
             },
         }
     }

@@ -26,6 +26,14 @@ fn cell(v: Option<&Value>, digits: usize) -> String {
     }
 }
 
+/// A small number in scientific notation.
+fn sci(v: Option<&Value>) -> String {
+    match v.and_then(|x| x.as_f64()) {
+        Some(f) => format!("{f:.3e}"),
+        None => "—".into(),
+    }
+}
+
 fn kv(pairs: &[(&str, String)]) -> Block {
     Block::KeyValues(
         pairs
@@ -70,12 +78,15 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
             let vd = &v.value.verdict;
             overview = overview.push(Block::Callout {
                 text: format!(
-                    "Verdict: {} — safety factor {} (strength {} MPa vs 99.9 % particle stress {} MPa at a design load of {} kPa).",
+                    "Verdict: {} — expected share of particles broken at the design load of {} kPa: {} (allowed {}); safety factor {} (load at which 0.1 % break: {} kPa; 1 %: {} kPa). Strength model: {}.",
                     if v.value.pass { "PASS" } else { "FAIL" },
+                    cell(vd.get("design_load_kpa"), 0),
+                    sci(vd.get("broken_fraction")),
+                    cell(vd.get("allowed_broken_fraction"), 4),
                     cell(vd.get("safety_factor"), 2),
-                    cell(vd.get("strength_mpa"), 1),
-                    cell(vd.get("stress_q999_mpa"), 2),
-                    cell(vd.get("design_load_kpa"), 0)
+                    cell(vd.get("load_at_0p1pct_broken_kpa"), 0),
+                    cell(vd.get("load_at_1pct_broken_kpa"), 0),
+                    cell(vd.get("strength_model"), 0)
                 ),
                 good: v.value.pass,
             });
@@ -174,20 +185,60 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
         if let Some(v) = &out.verdict {
             let a = &v.value.analysis;
             let vd = &v.value.verdict;
-            let mut sec = Section::new("Stress heterogeneity and verdict")
+            let het = vd.get("heterogeneity");
+            let hv = |k: &str, d: usize| cell(het.and_then(|h| h.get(k)), d);
+            let mat = vd.get("material");
+            let mv = |k: &str, d: usize| cell(mat.and_then(|h| h.get(k)), d);
+            let mut sec = Section::new("Strength verdict: local stress and Weibull failure")
                 .push(kv(&[
+                    ("design load, kPa", cell(vd.get("design_load_kpa"), 1)),
+                    ("load model", cell(vd.get("load_model"), 0)),
+                    ("strength model", cell(vd.get("strength_model"), 0)),
+                    ("expected broken share at the design load", format!("{} (allowed {})", sci(vd.get("broken_fraction")), cell(vd.get("allowed_broken_fraction"), 4))),
+                    ("load at 0.1 % / 1 % broken, kPa", format!("{} / {}", cell(vd.get("load_at_0p1pct_broken_kpa"), 0), cell(vd.get("load_at_1pct_broken_kpa"), 0))),
+                    ("safety factor (0.1 % load / design load)", cell(vd.get("safety_factor"), 2)),
+                    ("Weibull: m, σ0 (MPa), V0 (mm³)", format!("{}, {}, {}", mv("weibull_modulus", 1), mv("sigma0_mpa", 1), mv("v0_mm3", 2))),
+                    ("strength source", cell(vd.get("strength_source"), 0)),
+                    ("particles judged (region)", format!("{} ({}), {} without contacts", cell(vd.get("particles_analysed"), 0), cell(vd.get("stress_region"), 0), cell(vd.get("particles_without_contacts"), 0))),
+                    ("Hertz check: largest contact pressure / ring tension, MPa (reported, not judged)", format!("{} / {}", cell(vd.get("max_contact_pressure_mpa"), 0), cell(vd.get("max_contact_ring_stress_mpa"), 0))),
+                    ("load imbalance removed by inertia relief: largest / median", format!("{} / {}", cell(vd.get("max_imbalance"), 3), cell(vd.get("median_imbalance"), 3))),
+                    ("strength stage time: fast pass / FE pass, s", format!("{} / {}", cell(vd.get("strength_fast_wall_s"), 2), cell(vd.get("strength_fe_wall_s"), 2))),
+                ]));
+            let rows: Vec<Vec<String>> = vd
+                .get("worst_particles")
+                .and_then(|w| w.as_array())
+                .map(|w| {
+                    w.iter()
+                        .map(|p| {
+                            vec![
+                                cell(p.get("body"), 0),
+                                cell(p.get("shape"), 0),
+                                cell(p.get("peak_tensile_stress_mpa"), 1),
+                                cell(p.get("averaged_stress_mpa"), 2),
+                                cell(p.get("peak_to_averaged"), 0),
+                                sci(p.get("failure_probability")),
+                                format!("{} (capsule {}, {:.0} % along)", cell(p.get("peak_region"), 0), cell(p.get("peak_capsule"), 0), p.get("peak_axis_fraction").and_then(|x| x.as_f64()).unwrap_or(f64::NAN) * 100.0),
+                                cell(p.get("model"), 0),
+                            ]
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            sec = sec.push(Block::Table {
+                header: ["body", "shape", "peak tensile stress, MPa", "averaged stress, MPa", "peak / averaged", "failure probability", "where", "model"].map(String::from).to_vec(),
+                rows,
+            });
+            sec = sec
+                .push(kv(&[
+                    ("heterogeneity (not the verdict)", hv("label", 0)),
                     ("core porosity", cell(a.get("porosity_core"), 4)),
                     ("coordination number", cell(a.get("coordination"), 2)),
                     ("P(f) type", cell(a.pointer("/forces/dist_type"), 0)),
                     ("tail exponent k (95 % CI)", format!("{} [{}]", cell(a.pointer("/forces/k_tail"), 3), cell(a.pointer("/forces/k_tail_ci"), 3))),
-                    ("stress ratio i = I1/<I1>: max / 99.9 %", format!("{} / {}", cell(vd.get("max_stress_ratio"), 2), cell(vd.get("q999_stress_ratio"), 2))),
+                    ("stress ratio i = I1/<I1>: max / 99.9 %", format!("{} / {}", hv("max_stress_ratio", 2), hv("q999_stress_ratio", 2))),
+                    ("averaged particle stress at the design load: mean / 99.9 % / max, MPa", format!("{} / {} / {}", hv("stress_mean_mpa", 2), hv("stress_q999_mpa", 2), hv("stress_max_mpa", 2))),
                     ("permeability (Carman–Kozeny), m²", cell(a.get("permeability_m2"), 10)),
                     ("tortuosity", cell(a.get("tortuosity"), 3)),
-                    ("design load, kPa", cell(vd.get("design_load_kpa"), 1)),
-                    ("particle stress at the design load: mean / 99.9 % / max, MPa", format!("{} / {} / {}", cell(vd.get("stress_mean_mpa"), 2), cell(vd.get("stress_q999_mpa"), 2), cell(vd.get("stress_max_mpa"), 2))),
-                    ("strength, MPa", format!("{} ({})", cell(vd.get("strength_mpa"), 1), cell(vd.get("strength_source"), 0))),
-                    ("safety factor (99.9 % / max)", format!("{} / {}", cell(vd.get("safety_factor"), 2), cell(vd.get("safety_factor_max"), 2))),
-                    ("bodies over strength", cell(vd.get("failing_bodies").map(|f| serde_json::json!(f.as_array().map_or(0, |a| a.len()))).as_ref(), 0)),
                 ]))
                 .push(Block::Paragraph(format!("Assumption: {}.", cell(vd.get("assumption"), 0))));
             for f in &v.value.figures {

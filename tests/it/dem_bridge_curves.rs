@@ -6,7 +6,8 @@
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, pack};
-use aggfab::dem_bridge::verdict::study_strength;
+use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
 use aggfab::geometry::{Resolution, ShapeKind, ShapeRequest, resolve};
 use std::path::Path;
 
@@ -45,6 +46,7 @@ fn pour_porosity(profile: &Path, ar: f64, seed: u64) -> (f64, f64) {
         strength: study_strength(),
         powder_bed: false,
         resolution: Resolution::Standard,
+        strength_options: StrengthOptions::of(StrengthModel::Fast),
     };
     let p = pack(&req, None).unwrap();
     assert_eq!(p.packing.stats.bodies, BODIES);

@@ -11,7 +11,8 @@ use aggfab::dem_bridge::lammps::{
 };
 use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, pack, prepare};
-use aggfab::dem_bridge::verdict::study_strength;
+use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
 use aggfab::geometry::{self, Capsule, Resolution, ShapeKind, ShapeRequest};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -62,6 +63,7 @@ fn request(shape: geometry::Shape, count: usize, profile: &str, seed: u64) -> Va
         strength: study_strength(),
         powder_bed: false,
         resolution: Resolution::Standard,
+        strength_options: StrengthOptions::of(StrengthModel::Fast),
     }
 }
 
@@ -310,10 +312,11 @@ fn importer_reads_the_committed_lammps_run() {
     }
     assert!(pk.stats.porosity > 0.0 && pk.stats.porosity < 1.0);
     // The bridge's analysis and verdict run on it as on aggfab's own packings.
-    let (v, _) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false).unwrap();
+    let (v, _) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false, &StrengthOptions::of(StrengthModel::Fast)).unwrap();
     assert_eq!(v.count, 9);
     assert!((v.analysis.porosity - pk.stats.porosity).abs() < 1e-12);
-    assert!(v.verdict.safety_factor.is_finite());
+    assert!(v.verdict.broken_fraction.is_finite());
+    assert!(v.verdict.safety_factor.is_some_and(|s| s.is_finite() && s > 0.0));
 }
 
 #[test]
@@ -390,7 +393,7 @@ fn lammps_under_mpi_reproduces_aggfabs_porosity() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    let (v, r) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false).unwrap();
+    let (v, r) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false, &StrengthOptions::of(StrengthModel::Fast)).unwrap();
     println!(
         "60 tetrapods, pour: aggfab porosity {own_phi:.4} ({own_s:.1} s, {} contacts), LAMMPS {:.4} \
          ({lmp_s:.1} s wall under mpirun -np 2, {} ranks, {} atoms, {} steps, {} contacts)",

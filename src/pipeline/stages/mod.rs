@@ -46,6 +46,8 @@ pub const COMPENSATED_STL: &str = "part-compensated.stl";
 pub const PACKING_JSON: &str = "packing.json";
 pub const BODIES_VTK: &str = "bodies.vtk";
 pub const CONTACTS_VTK: &str = "contacts.vtk";
+/// The stress fields of the verdict's worst particles.
+pub const WORST_VTK: &str = "worst_particles.vtk";
 pub const REPORT_HTML: &str = "report.html";
 
 /// The report.

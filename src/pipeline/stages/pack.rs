@@ -66,6 +66,7 @@ pub(super) fn validate_request(scene: &Scene, sinter: &SinterResult) -> Result<V
         strength: strength_of(scene)?,
         powder_bed: scene.furnace.powder_bed,
         resolution: p.geometry,
+        strength_options: crate::dem_bridge::verdict::StrengthOptions::of(p.strength),
     })
 }
 
