@@ -17,6 +17,8 @@ mod robustness_output;
 mod shape_cli;
 mod slicer_cli;
 mod slicer_study;
+mod strength_cli;
+mod strength_closed_forms;
 mod support;
 mod thermal_calibration;
 mod thermal_cli;

@@ -61,10 +61,11 @@ fn each_goal_runs_only_its_stages_and_writes_only_its_outputs() {
             &["compensated_stl"],
         ),
         // A compensated print sinters at nominal size: no slicer, no furnace for the verdict.
+        // The verdict publishes the stress fields of its worst particles too (issue 12).
         (
             "\"verdict\"",
             &["shape", "sinter", "pack", "verdict"],
-            &["bodies_vtk", "contacts_vtk"],
+            &["bodies_vtk", "contacts_vtk", "worst_particles_vtk"],
         ),
     ];
     for (goals, stages, outputs) in cases {
