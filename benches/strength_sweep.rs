@@ -137,8 +137,8 @@ fn sphericity(out: &PathBuf, count: usize, load: f64) {
 }
 
 fn models(out: &PathBuf, count: usize, load: f64, top_n: usize) {
-    println!("| shape | body | contacts | frame peak, MPa | FE peak, MPa | FE / frame | frame P_f | FE P_f | frame s | FE s | FE DOFs |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| shape | body | contacts | peak frame / FE, MPa | FE / frame | where: frame → FE | V_eff frame / FE, mm³ | 50 % breaking load frame / FE, kPa | FE / frame | frame s | FE s | FE DOFs |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let jobs = [
         (ShapeKind::Tetrapod, req(Some(4.5), None, Some(733.0), None)),
         (ShapeKind::Tetrahedron, req(None, Some(3.0), None, Some(20.0))),
@@ -157,16 +157,25 @@ fn models(out: &PathBuf, count: usize, load: f64, top_n: usize) {
         let mut rows = Vec::new();
         for b in detail.strength.bodies.iter().flatten().filter(|b| b.paper.is_some()) {
             let fe = b.paper.as_ref().unwrap();
+            // The load at which this particle breaks with probability ½: λ^m R = ln 2.
+            let m = detail.material.weibull_modulus;
+            let half = |r: f64| load * (std::f64::consts::LN_2 / r).powf(1.0 / m);
+            let (hf, he) = (half(b.fast.risk_of_rupture), half(fe.risk_of_rupture));
             println!(
-                "| {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.3e} | {:.3e} | {:.4} | {:.1} | {} |",
+                "| {} | {} | {} | {:.1} / {:.1} | {:.2} | {} → {} | {:.2e} / {:.2e} | {:.0} / {:.0} | {:.2} | {:.4} | {:.1} | {} |",
                 kind.name(),
                 b.body,
                 fe.contacts,
                 b.fast.peak_tensile_stress_mpa,
                 fe.peak_tensile_stress_mpa,
                 fe.peak_tensile_stress_mpa / b.fast.peak_tensile_stress_mpa,
-                b.fast.failure_probability,
-                fe.failure_probability,
+                b.fast.peak_region,
+                fe.peak_region,
+                b.fast.effective_volume_mm3,
+                fe.effective_volume_mm3,
+                hf,
+                he,
+                he / hf,
                 b.fast.wall_s,
                 fe.wall_s,
                 fe.fe_dofs.unwrap_or(0)

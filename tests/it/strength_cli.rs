@@ -2,6 +2,7 @@
 //! CLI contract's keys, a tetrapod pressed on its top against the closed form, the powder-bed
 //! factor, and bad input (no Weibull data, m ≤ 0, no contacts, an unbalanced load set).
 
+use crate::support;
 use serde_json::{Value, json};
 use std::f64::consts::PI;
 use std::path::Path;
@@ -128,7 +129,11 @@ fn validate(extra: &[&str]) -> Value {
 
 #[test]
 fn validate_carries_the_strength_verdict_and_the_powder_bed_moves_it_as_the_profile_says() {
-    let v = validate(&[]);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let v = validate(&["--out", out.to_str().unwrap()]);
+    assert!(out.join("broken_fraction.svg").is_file());
+    worst_vtk_is_readable(&out.join("worst_particles.vtk"), 10);
     for key in ["strength_model", "broken_fraction", "load_at_0p1pct_broken_kpa", "load_at_1pct_broken_kpa", "pass", "worst_particles"] {
         assert!(!v[key].is_null(), "{key} missing");
     }
@@ -155,4 +160,21 @@ fn validate_carries_the_strength_verdict_and_the_powder_bed_moves_it_as_the_prof
     assert!((l(&bed) / l(&v) - 2.0).abs() < 1e-6, "{} vs {}", l(&bed), l(&v));
     assert!(bed["broken_fraction"].as_f64().unwrap() < broken);
     assert_eq!(bed["porosity"], v["porosity"], "same packing");
+}
+
+/// The worst particles' VTK, read by an independent reader (meshio, as ParaView users script
+/// it): the stress field of each of the `bodies` particles, with its body id.
+fn worst_vtk_is_readable(path: &Path, bodies: usize) {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(text.contains("max_principal_stress_mpa") && text.contains("body_id"));
+    if !support::python_module("meshio", "meshio==5.3.5") {
+        eprintln!("python3 with meshio not available: VTK reader check skipped");
+        return;
+    }
+    let script = format!(
+        "import meshio, numpy\nm = meshio.read({path:?})\nb = numpy.concatenate([x.ravel() for x in m.cell_data['body_id']])\ns = numpy.concatenate([x.ravel() for x in m.cell_data['max_principal_stress_mpa']])\nprint(len(set(b.tolist())), int(numpy.isfinite(s).all()), float(s.max()) > 0)"
+    );
+    let o = Command::new("python3").args(["-c", &script]).output().unwrap();
+    assert!(o.status.success(), "meshio refused the file: {}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), format!("{bodies} 1 True"));
 }

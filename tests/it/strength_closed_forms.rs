@@ -139,8 +139,9 @@ fn a_sphere_in_diametral_compression_has_hiramatsu_okas_tension() {
 fn a_tetrapod_with_equal_inward_tip_forces_is_symmetric_and_its_arms_are_in_compression() {
     // Four equal forces along the arms towards the centre: balanced, every arm carries the axial
     // force −F (stress −F/A), no bending (frame: exact; FE at dp/4: each arm's mid-length axial
-    // stress within 9 % of −F/A — the straight-edged section is h²/(4r²) = 6 % smaller than the
-    // circle — and the four arms within 3 % of each other).
+    // stress within 9 % of −F/A — the straight-edged section is up to h²/(4r²) = 6 % smaller than
+    // the circle; measured +2.8…+5.6 % — and the four arms within 5 % of each other, measured
+    // 2.8 %: the grid is not symmetric about the tetrapod).
     let shape = Shape::build(ShapeKind::Tetrapod, 4.5, 4.0).unwrap();
     let caps = shape.capsules.clone();
     let f = 10.0;
@@ -184,5 +185,5 @@ fn a_tetrapod_with_equal_inward_tip_forces_is_symmetric_and_its_arms_are_in_comp
         assert!((a / want - 1.0).abs() < 0.09, "{axial:?} vs {want}");
     }
     let (lo, hi) = axial.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| (l.min(*a), h.max(*a)));
-    assert!((hi - lo) / want.abs() < 0.03, "arms differ: {axial:?}");
+    assert!((hi - lo) / want.abs() < 0.05, "arms differ: {axial:?}");
 }

@@ -188,3 +188,33 @@ pub fn frame_export_field(b: &BodyLoads, material: &Material, fe_opts: &FeOption
         stress_mpa: stress,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem_bridge::strength::fe::DEFAULT_FE;
+    use crate::dem_bridge::strength::weibull;
+
+    #[test]
+    fn a_body_without_contacts_has_no_stress_and_counts_as_unbroken() {
+        // Stated fallback (issue 12 "bad input"): no contacts, no load, no result; the verdict
+        // counts it in the denominator with zero risk.
+        let caps = vec![Capsule::new(Vec3::zeros(), Vec3::new(10.0, 0.0, 0.0), 1.0)];
+        let particle = Particle { capsules: caps, volume_mm3: 35.6, centre_mm: Vec3::new(5.0, 0.0, 0.0) };
+        let bend = |p: [f64; 3], f: f64| ContactLoad { point_mm: p, force_n: [0.0, 0.0, f], wall: false };
+        let loaded = BodyLoads {
+            body: 0,
+            particle: particle.clone(),
+            loads: vec![bend([1.0, 0.0, -1.0], 5.0), bend([9.0, 0.0, -1.0], 5.0), bend([5.0, 0.0, 1.0], -10.0)],
+            centre_m: Vec3::zeros(),
+        };
+        let free = BodyLoads { body: 1, particle, loads: vec![], centre_m: Vec3::zeros() };
+        let material = crate::dem_bridge::strength::study_strength().material(false).unwrap();
+        let s = analyse_bodies(&[loaded, free], &material, StrengthModel::Fast, 0, &DEFAULT_FE).unwrap();
+        let r = s.bodies[0].as_ref().unwrap().fast.risk_of_rupture;
+        assert!(r > 0.0 && s.bodies[1].is_none());
+        let risks = [r, 0.0];
+        let half = weibull::failure_probability(r) / 2.0;
+        assert!((weibull::broken_fraction(&risks, material.weibull_modulus, 1.0) - half).abs() < 1e-15);
+    }
+}
