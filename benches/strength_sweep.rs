@@ -22,7 +22,7 @@ use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::analysis::analyse;
 use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::strength::StrengthModel;
-use aggfab::dem_bridge::validate::{BodySource, Packed, ValidateRequest, pack};
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, Packed, ValidateRequest, pack};
 use aggfab::dem_bridge::verdict::{StrengthOptions, judge, study_strength};
 use aggfab::geometry::{Resolution, ShapeKind, ShapeRequest, resolve};
 use serde_json::json;
@@ -62,6 +62,7 @@ fn packed(kind: ShapeKind, req: ShapeRequest, count: usize) -> Packed {
         threads: Some(1),
         seed: 1,
         design_load_kpa: 700.0,
+        load_model: LoadModel::Linear,
         strength: study_strength(),
         powder_bed: false,
         resolution: Resolution::Standard,

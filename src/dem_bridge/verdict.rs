@@ -8,10 +8,11 @@
 //! to break over the design load.
 //!
 //! Assumptions, stated in every verdict:
-//! - **load model**: until the DEM holds a piston at the design load, the packing's contact
-//!   forces are scaled linearly from the simulated load (the piston force, or the bed's weight
-//!   on the floor for a pour) to the design load (`load_model`). Valid while the contact network
-//!   does not change with load;
+//! - **load model** (`load_model`): a bed pressed by a piston to the design pressure and held at
+//!   rest is judged on its elastic contact forces as they are (scale ≈ 1); otherwise the
+//!   packing's contact forces are scaled linearly from the simulated load (the piston force of a
+//!   compression, or the bed's weight on the floor for a pour) to the design load, valid while
+//!   the contact network does not change with load;
 //! - **linear elasticity**: every particle's stress field is proportional to its loads, so one
 //!   stress solve per particle gives its failure probability at every load (risk `λ^m R`), and
 //!   the broken share against load is a curve from the same solves;
@@ -148,13 +149,16 @@ pub struct Detail {
     pub material: Material,
 }
 
-/// The load the packing carries in the simulation, kPa, and what it is.
+/// The load the packing carries in the simulation, kPa, and what it is: the piston's force
+/// where there is a piston (a compression, or a bed pressed to the design load), else the bed's
+/// weight on the floor (a pour).
 pub fn simulated_load_kpa(packing: &Packing) -> Result<(f64, &'static str)> {
     let c = &packing.container;
     let area = std::f64::consts::PI * c.radius_m * c.radius_m;
-    let (force, what) = match packing.scene.kind() {
-        SceneKind::Compress => (c.piston_force_n.unwrap_or(0.0), "the piston force"),
-        SceneKind::Pour => (c.floor_force_n, "the bed's weight on the floor"),
+    let (force, what) = match (packing.scene.kind(), c.piston_force_n) {
+        (_, Some(f)) => (f, "the piston force"),
+        (SceneKind::Compress, None) => (0.0, "the piston force"),
+        (SceneKind::Pour, None) => (c.floor_force_n, "the bed's weight on the floor"),
     };
     if !(force > 0.0) {
         return Err(Error::numerical(
@@ -267,9 +271,15 @@ pub fn judge(
         max_stress_ratio: max_ratio,
         q999_stress_ratio: q999_ratio,
     };
-    let load_model = format!(
-        "linear scaling of the packing's contact forces from the simulated load ({what}, {simulated_kpa:.3} kPa) to the design load (× {scale:.4}); a pour's weight is scaled with them by inertia relief"
-    );
+    let load_model = match &packing.scene.load {
+        Some(l) => format!(
+            "piston: the bed pressed to {:.1} kPa and held at rest, the elastic contact forces read as they are (× {scale:.4}: the design load over the held piston's {simulated_kpa:.3} kPa)",
+            l.pressure_kpa
+        ),
+        None => format!(
+            "linear scaling of the packing's contact forces from the simulated load ({what}, {simulated_kpa:.3} kPa) to the design load (× {scale:.4}); a pour's weight is scaled with them by inertia relief"
+        ),
+    };
     let model_text = match opts.model {
         StrengthModel::Fast => "fast: frame of Timoshenko beams on the capsule skeleton, diametral-compression estimate for compact bodies".to_string(),
         StrengthModel::Paper => format!("paper: FE (quadratic tetrahedra, cell {:.3} dp) for the {} bodies of largest fast risk, fast for the rest", opts.fe.cell_dp, opts.fe_top_n),

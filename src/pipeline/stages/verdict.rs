@@ -105,7 +105,7 @@ pub(super) fn verdict_stage(
             "worst_particles": v.get("worst_particles"),
             "averaged_stress_q999_mpa": v.pointer("/heterogeneity/stress_q999_mpa"),
             "sigma0_mpa": v.pointer("/material/sigma0_mpa"),
-            "porosity_core": a.get("porosity_core"),
+            "porosity_interior": a.get("porosity_interior"),
             "k_tail": a.pointer("/forces/k_tail"),
             "dist_type": a.pointer("/forces/dist_type"),
             "max_stress_ratio": v.get("max_stress_ratio"),
