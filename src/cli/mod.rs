@@ -17,6 +17,7 @@ pub mod run;
 pub mod shape;
 pub mod shape_args;
 pub mod slice;
+pub mod strength;
 pub mod thermal;
 pub mod validate;
 
