@@ -53,6 +53,7 @@ pub struct StrengthArgs {
     /// Write the stress field as legacy VTK (m, like bodies.vtk)
     #[arg(long, value_name = "FILE.vtk")]
     pub vtk: Option<PathBuf>,
+    /// Print the result as JSON on stdout
     #[arg(long)]
     pub json: bool,
 }

@@ -43,12 +43,16 @@ pub struct ValidateArgs {
     /// with a "capsules" list (packed as it is)
     #[arg(long = "sintered-from", value_name = "FILE.json")]
     pub sintered_from: Option<PathBuf>,
+    /// Linear sintering shrinkage in the layer plane, % of the printed size (negative: growth);
+    /// give it with --shrinkage-pd-pct; default: none (the body packs as designed)
     #[arg(
         long = "shrinkage-ld-pct",
         value_name = "PCT",
         allow_negative_numbers = true
     )]
     pub shrinkage_ld_pct: Option<f64>,
+    /// Linear sintering shrinkage along the print direction, % of the printed size; give it
+    /// with --shrinkage-ld-pct; default: none
     #[arg(
         long = "shrinkage-pd-pct",
         value_name = "PCT",
@@ -93,16 +97,20 @@ pub struct ValidateArgs {
     pub fe_top_n: usize,
     /// How the design load reaches the packing: piston (pressed to the design pressure and
     /// held at rest) or linear (the scene's own load scaled, a screening estimate); default:
-    /// linear at fast, piston at standard and paper
+    /// linear at fast, piston at standard and paper (linear with --lammps-deck, whose deck has
+    /// no design-load piston)
     #[arg(long = "load-model", value_enum)]
     pub load_model: Option<LoadModel>,
+    /// DEM worker threads (default: all cores; the result does not depend on it)
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Random seed of the insertion (orientations, positions, sizes)
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Write the analysis JSON, figures (SVG), VTK of bodies and contacts into DIR
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout (keys: docs/dem_bridge.md, docs/strength.md)
     #[arg(long)]
     pub json: bool,
     /// Write the scene as a LAMMPS input deck into DIR (glued-sphere rigid bodies, runnable
@@ -308,9 +316,12 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         threads: args.threads,
         seed: args.seed,
         design_load_kpa: args.design_load_kpa,
-        load_model: args
-            .load_model
-            .unwrap_or(LoadModel::default_for(args.fidelity)),
+        // A LAMMPS deck replays the scene without a design-load piston: linear unless asked.
+        load_model: args.load_model.unwrap_or(if args.lammps_deck.is_some() {
+            LoadModel::Linear
+        } else {
+            LoadModel::default_for(args.fidelity)
+        }),
         strength,
         powder_bed: args.powder_bed,
         resolution: Resolution::Standard,

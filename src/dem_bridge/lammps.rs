@@ -12,10 +12,14 @@
 //! Method notes, the departure table and the validation against aggfab's DEM are in
 //! `docs/lammps.md`.
 
+mod contacts;
 pub mod deck;
+mod dumps;
 pub mod glued;
 pub mod import;
 pub mod plan;
+mod pose;
+pub mod script;
 
 pub use deck::{Deck, DeckRequest, LammpsContact, SpheresPerCapsule, build_deck, write_deck};
 pub use glued::{Departure, GluedTemplate, MassFit, departure};

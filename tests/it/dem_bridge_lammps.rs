@@ -414,3 +414,29 @@ fn lammps_under_mpi_reproduces_aggfabs_porosity() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_standard_compression_deck_is_written_with_the_linear_load_model() {
+    // At `standard` validate presses a bed with a design-load piston, which a LAMMPS deck does
+    // not replay: without --load-model the deck falls back to linear scaling (and says so in
+    // its help) instead of refusing; --load-model piston given explicitly is still refused.
+    let dir = temp_dir("standard-deck");
+    let deck = dir.join("deck");
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_aggfab"))
+            .args(["validate", "--shape", "star", "--ar", "3", "--dp", "5", "--scene", "compress"])
+            .args(["--count", "30", "--fidelity", "standard", "--lammps-deck"])
+            .arg(&deck)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(deck.join("in.aggfab").is_file());
+    let _ = std::fs::remove_dir_all(&deck);
+    let o = run(&["--load-model", "piston"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("[load]") && err.contains("fix:"), "{err}");
+}

@@ -29,9 +29,9 @@
 //! with its elastic part.
 
 use super::glued::{GluedTemplate, MassFit};
-use super::plan::{Protocol, ScenePlan, plan_scene};
+use super::plan::{ScenePlan, plan_scene};
 use crate::dem::scene::BodySpec;
-use crate::dem::{BodyTemplate, ContactLaw, Fidelity, SceneConfig, SceneKind, Vec3};
+use crate::dem::{BodyTemplate, ContactLaw, Fidelity, SceneConfig, Vec3};
 use crate::dem_bridge::sintered::SinteredShape;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -363,7 +363,7 @@ pub fn body_spheres(deck: &Deck, i: usize) -> Vec<(Vec3, f64, f64)> {
         .collect()
 }
 
-fn atom_type(deck: &Deck, template: u32) -> u32 {
+pub(super) fn atom_type(deck: &Deck, template: u32) -> u32 {
     if deck.glued[template as usize].spheres.len() > 1 {
         TYPE_CLUMP
     } else {
@@ -423,279 +423,8 @@ pub fn data_file(deck: &Deck, first: usize, count: usize, title: &str) -> String
     s
 }
 
-fn batch_file(b: usize) -> String {
+pub(super) fn batch_file(b: usize) -> String {
     format!("batches/batch_{b:04}.data")
-}
-
-/// The input script.
-pub fn input_script(deck: &Deck) -> String {
-    let c = &deck.contact;
-    let cfg = &deck.scene;
-    let plan = &deck.plan;
-    let n = deck.bodies.len();
-    let has_clumps = deck.glued.iter().any(|g| g.spheres.len() > 1);
-    let has_loners = deck.glued.iter().any(|g| g.spheres.len() == 1);
-    let ks: Vec<String> = deck
-        .glued
-        .iter()
-        .map(|g| g.spheres_per_capsule.to_string())
-        .collect();
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# aggfab → LAMMPS: the {} scene of {n} {} bodies as glued spheres ({} per capsule), {} atoms.",
-        plan.kind.name(),
-        deck.body_name,
-        ks.join("/"),
-        deck.atoms
-    );
-    let _ = writeln!(
-        s,
-        "# Written by aggfab {} (docs/lammps.md). Run in this directory:",
-        env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(s, "#   mpirun -np 2 lmp -in {INPUT_FILE} -log {LOG_FILE}");
-    let _ = writeln!(
-        s,
-        "# then read the result back: aggfab validate --from-lammps <this directory> --json"
-    );
-    let _ = writeln!(
-        s,
-        "# SPEC §4 law → gran/hooke/history: Kn = kn/2, Kt = kt/2, γ = η·sqrt(2k/m_ij) (mass-normalised; m_ij = {:.6e} kg pairs, {:.6e} kg walls).",
-        0.5 * c.reference_body_mass_kg,
-        c.reference_body_mass_kg
-    );
-    let _ = writeln!(
-        s,
-        "# Per-sphere densities make each body's summed sphere mass, centre of mass and inertia those of its capsule union."
-    );
-    s.push_str(
-        "\n# MPI grid: the container is a vertical cylinder, so split across it, never along z.\n\
-variable        px index *\nvariable        py index *\nvariable        pz index 1\n\n",
-    );
-    s.push_str("units           si\natom_style      hybrid sphere bond\natom_modify     map array\nboundary        f f f\nprocessors      ${px} ${py} ${pz}\nnewton          off\n");
-    let _ = writeln!(
-        s,
-        "comm_modify     vel yes cutoff {:e}    # > 2 × body extent + pair cutoff + skin",
-        deck.comm_cutoff_m
-    );
-    let _ = writeln!(s, "read_data       {DATA_FILE}");
-    s.push_str("mass            * 1.0    # required by atom_style hybrid; per-atom masses (densities) rule\n\n");
-    let _ = writeln!(
-        s,
-        "pair_style      gran/hooke/history {:e} {:e} {:e} {:e} {} 1 limit_damping",
-        c.kn_n_per_m, c.kt_n_per_m, c.gamma_n_per_s, c.gamma_t_per_s, c.mu
-    );
-    s.push_str("pair_coeff      * *\n");
-    let _ = writeln!(s, "neighbor        {:e} bin", deck.skin_m);
-    s.push_str("neigh_modify    delay 0 every 1 check yes exclude molecule/intra all\n");
-    let _ = writeln!(s, "timestep        {:e}\n", plan.dt_s);
-    let _ = writeln!(
-        s,
-        "group           clumps type {TYPE_CLUMP}\ngroup           loners type {TYPE_LONE}"
-    );
-    let _ = writeln!(
-        s,
-        "fix             grav all gravity {} vector 0 0 -1",
-        cfg.time.gravity_m_per_s2
-    );
-    let wall = |style_args: &str, extra: &str| -> String {
-        if c.wall_gamma_n_per_s > 0.0 {
-            format!(
-                "wall/gran{extra} granular hooke {:e} {:e} tangential linear_history {:e} {:e} {} damping mass_velocity limit_damping {style_args} contacts",
-                c.kn_n_per_m,
-                c.wall_gamma_n_per_s,
-                c.kt_n_per_m,
-                c.wall_gamma_t_per_s / c.wall_gamma_n_per_s,
-                c.mu_wall
-            )
-        } else {
-            format!(
-                "wall/gran{extra} hooke/history {:e} {:e} 0 {:e} {} 1 {style_args} contacts",
-                c.kn_n_per_m, c.kt_n_per_m, c.wall_gamma_t_per_s, c.mu_wall
-            )
-        }
-    };
-    let _ = writeln!(
-        s,
-        "fix             floor all {}",
-        wall("zplane 0.0 NULL", "")
-    );
-    let _ = writeln!(
-        s,
-        "fix             cyl all {}",
-        wall(&format!("zcylinder {:e}", plan.container_radius_m), "")
-    );
-    let clumps_at_start = deck.bodies[..plan.batches[0].count]
-        .iter()
-        .any(|b| atom_type(deck, b.template) == TYPE_CLUMP);
-    if clumps_at_start {
-        s.push_str("fix             rig clumps rigid/small molecule\n");
-    }
-    if has_loners {
-        s.push_str("fix             nvs loners nve/sphere\n");
-    }
-    // Kinetic energy per body (translation + rotation), for the settle criterion.
-    let mut ke_terms = Vec::new();
-    if has_clumps {
-        s.push_str("compute         kerig clumps ke/rigid rig\ncompute         errig clumps erotate/rigid rig\n");
-        ke_terms.push("c_kerig+c_errig");
-    }
-    if has_loners {
-        s.push_str(
-            "compute         kelon loners ke\ncompute         erlon loners erotate/sphere\n",
-        );
-        ke_terms.push("c_kelon+c_erlon");
-    }
-    let _ = writeln!(
-        s,
-        "variable        ke_body equal ({})/{n}",
-        ke_terms.join("+")
-    );
-    // Atom-style variables of older LAMMPS (2021) do not know `radius`: take it from a compute.
-    s.push_str("compute         prad all property/atom radius\nvariable        zt atom z+c_prad\ncompute         ztop all reduce max v_zt\ncompute         floorfz all reduce sum f_floor[4]\n");
-    let thermo_every = ((0.01 / plan.dt_s).round() as u64).max(1);
-    s.push_str("thermo_style    custom step time atoms v_ke_body c_ztop c_floorfz\nthermo_modify   lost error norm no\n");
-    let _ = writeln!(s, "thermo          {thermo_every}\n");
-
-    let mut step = 0u64;
-    match plan.protocol {
-        Protocol::Pour {
-            settle_min_steps,
-            settle_max_steps,
-            settle_ke_per_body_j,
-        } => {
-            let mut rigid_defined = clumps_at_start;
-            let nb = plan.batches.len();
-            for (bi, b) in plan.batches.iter().enumerate().skip(1) {
-                let clumps_now = deck.bodies[b.first..b.first + b.count]
-                    .iter()
-                    .any(|x| atom_type(deck, x.template) == TYPE_CLUMP);
-                let _ = writeln!(
-                    s,
-                    "# batch {} of {nb}: bodies {}..{} at t = {:.6} s (step {})",
-                    bi + 1,
-                    b.first + 1,
-                    b.first + b.count,
-                    b.time_s,
-                    b.step
-                );
-                let _ = writeln!(s, "run             {}", b.step - step);
-                step = b.step;
-                // rigid/small makes its bodies when it is defined: redefine it over the grown
-                // group (it takes each body's motion from its atoms, so nothing is lost).
-                if rigid_defined {
-                    s.push_str("unfix           rig\n");
-                }
-                let _ = writeln!(s, "read_data       {} add append", batch_file(bi));
-                let _ = writeln!(
-                    s,
-                    "group           clumps type {TYPE_CLUMP}\ngroup           loners type {TYPE_LONE}"
-                );
-                if rigid_defined || clumps_now {
-                    s.push_str("fix             rig clumps rigid/small molecule\n");
-                    rigid_defined = true;
-                }
-            }
-            let _ = writeln!(
-                s,
-                "\n# settle: at least {settle_min_steps} steps after the last batch, then until the kinetic energy per body < {settle_ke_per_body_j:e} J, at most {settle_max_steps} steps"
-            );
-            let _ = writeln!(s, "run             {settle_min_steps}");
-            let _ = writeln!(
-                s,
-                "fix             halt all halt 10 v_ke_body < {settle_ke_per_body_j:e} error continue"
-            );
-            let _ = writeln!(
-                s,
-                "run             {}",
-                settle_max_steps.saturating_sub(settle_min_steps)
-            );
-            s.push_str("unfix           halt\n");
-            let _ = writeln!(
-                s,
-                "variable        settled equal v_ke_body<{settle_ke_per_body_j:e}"
-            );
-            s.push_str("variable        piston_z equal -1\nvariable        fpist equal 0\n");
-        }
-        Protocol::Compress {
-            settle_steps,
-            piston_gap_m,
-            piston_speed_m_per_s,
-            target_force_n,
-            approach_max_steps,
-            hold_steps,
-        } => {
-            let _ = writeln!(s, "# settle for {settle_steps} steps");
-            let _ = writeln!(s, "run             {settle_steps}\n");
-            let _ = writeln!(
-                s,
-                "# the piston: {piston_gap_m:e} m above the bed, down at {piston_speed_m_per_s} m/s until the packing pushes with {target_force_n} N"
-            );
-            let _ = writeln!(
-                s,
-                "variable        zp0 equal $(c_ztop+{piston_gap_m:e})\nvariable        pdz equal -{piston_speed_m_per_s:e}*(step-$(step))*dt\nvariable        piston_z equal v_zp0+v_pdz"
-            );
-            s.push_str("region          pist plane 0 0 ${zp0} 0 0 -1 side in move NULL NULL v_pdz units box\n");
-            let _ = writeln!(
-                s,
-                "fix             pist all {}",
-                wall("region pist", "/region")
-            );
-            s.push_str("compute         pistfz all reduce sum f_pist[4]\nvariable        fpist equal -c_pistfz\n");
-            s.push_str("thermo_style    custom step time atoms v_ke_body c_ztop c_floorfz v_piston_z v_fpist\n");
-            let _ = writeln!(
-                s,
-                "fix             halt all halt 1 v_fpist >= {target_force_n:e} error continue"
-            );
-            // Whether the halt fired (the force at the final state, one step later and after
-            // the hold, may sit just under the target): the run ended before its last step.
-            let _ = writeln!(
-                s,
-                "variable        approach_end equal $(step+{approach_max_steps})"
-            );
-            let _ = writeln!(s, "run             {approach_max_steps}");
-            s.push_str("unfix           halt\n");
-            s.push_str("variable        settled equal $(step<v_approach_end)\n");
-            if hold_steps > 0 {
-                s.push_str("# hold the piston still\nvariable        zhold equal $(v_piston_z)\nunfix           pist\nregion          pist delete\nvariable        piston_z equal v_zhold\n");
-                s.push_str("region          pist plane 0 0 ${zhold} 0 0 -1 side in units box\n");
-                let _ = writeln!(
-                    s,
-                    "fix             pist all {}",
-                    wall("region pist", "/region")
-                );
-                let _ = writeln!(s, "run             {hold_steps}");
-            }
-        }
-    }
-    // The final state, for aggfab's importer.
-    let piston_cols = if plan.kind == SceneKind::Compress {
-        " f_pist[1] f_pist[2] f_pist[3] f_pist[4]"
-    } else {
-        ""
-    };
-    let _ = writeln!(
-        s,
-        "\n# --- final state for `aggfab validate --from-lammps` (forces at this state; springs not advanced)"
-    );
-    s.push_str("compute         pid all property/local patom1 patom2\ncompute         pfo all pair/local dist force fx fy fz p1 p2 p3\n");
-    let _ = writeln!(
-        s,
-        "dump            pairs all local 1 {PAIRS_DUMP} index c_pid[1] c_pid[2] c_pfo[1] c_pfo[2] c_pfo[3] c_pfo[4] c_pfo[5] c_pfo[6] c_pfo[7] c_pfo[8]"
-    );
-    s.push_str(
-        "dump_modify     pairs format float %.17g\nrun             0\nundump          pairs\n",
-    );
-    let _ = writeln!(
-        s,
-        "write_dump      all custom {ATOMS_DUMP} id mol type radius x y z vx vy vz omegax omegay omegaz f_floor[1] f_floor[2] f_floor[3] f_floor[4] f_cyl[1] f_cyl[2] f_cyl[3] f_cyl[4]{piston_cols} modify sort id format float %.17g"
-    );
-    let _ = writeln!(
-        s,
-        "print           \"\"\"aggfab-lammps-final {MANIFEST_VERSION}\nstep $(step)\ntime_s $(time:%.17g)\natoms $(atoms)\nkinetic_energy_per_body_j $(v_ke_body:%.17g)\nfloor_force_n $(c_floorfz:%.17g)\npiston_z_m $(v_piston_z:%.17g)\npiston_force_n $(v_fpist:%.17g)\nsettled $(v_settled)\"\"\" file {SCENE_FILE}"
-    );
-    s
 }
 
 /// Writes the deck into `dir` (created if missing; existing deck files are replaced, inputs
@@ -747,7 +476,7 @@ pub fn write_deck(dir: &Path, deck: &Deck, inputs: &[&Path]) -> Result<Vec<PathB
         out.push(p);
     }
     let p = dir.join(INPUT_FILE);
-    crate::output::write_bytes_atomic(&p, inputs, input_script(deck).as_bytes())?;
+    crate::output::write_bytes_atomic(&p, inputs, super::script::input_script(deck).as_bytes())?;
     out.push(p);
     let p = dir.join(MANIFEST_FILE);
     let json = serde_json::to_vec_pretty(deck)

@@ -10,9 +10,10 @@
 //! - **Contacts between bodies**: each touching sphere pair of `final_pairs.dump` (forces of
 //!   `compute pair/local` at the final state; duplicates that `newton off` gives across ranks
 //!   dropped) is assigned to its two bodies and to the capsules its spheres belong to. The
-//!   sphere contacts of one capsule pair are merged into one contact, as aggfab's DEM has one
-//!   contact per capsule pair: forces summed, the point at their force-weighted mean, the largest
-//!   overlap. The raw sphere-pair count is reported.
+//!   sphere contacts of one physical touch (same body pair, points within a radius, normals
+//!   within 45°: the DEM's rule) are merged into one contact ([`super::contacts`]): forces
+//!   summed, the point at their force-weighted mean, the largest overlap. The raw sphere-pair
+//!   count is reported.
 //! - **Wall contacts**: from the per-atom contact arrays of the wall fixes (`contacts` keyword),
 //!   one per sphere.
 
@@ -22,8 +23,10 @@ use super::deck::{
 use crate::dem::packing::{self, BodyRecord, ContactRecord, Container, RunFigures, WorldCapsule};
 use crate::dem::{Packing, Quat, SceneKind, Vec3};
 use crate::error::{Error, Result};
-use nalgebra::Matrix3;
 use serde::Serialize;
+use super::contacts::merge_physical;
+use super::dumps::{Dump, bad, loop_time_s, num, parse_dump, parse_scene, read};
+pub use super::pose::{fit_rigid, quat_from_matrix};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -60,208 +63,6 @@ pub struct Imported {
     pub deck: Deck,
     pub packing: Packing,
     pub report: ImportReport,
-}
-
-fn bad(path: &Path, problem: impl Into<String>) -> Error {
-    Error::input(
-        path.display().to_string(),
-        problem,
-        "run the deck to its end in this directory (mpirun -np 2 lmp -in in.aggfab -log log.lammps), then read it back",
-    )
-}
-
-fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            bad(path, "missing")
-        } else {
-            Error::unreadable(path, &e)
-        }
-    })
-}
-
-/// A LAMMPS text dump: the column names and the rows of one snapshot.
-struct Dump {
-    columns: Vec<String>,
-    rows: Vec<Vec<f64>>,
-}
-
-impl Dump {
-    fn col(&self, path: &Path, name: &str) -> Result<usize> {
-        self.columns
-            .iter()
-            .position(|c| c == name)
-            .ok_or_else(|| bad(path, format!("has no column {name}")))
-    }
-}
-
-/// Parses a `dump custom` (count item `NUMBER OF ATOMS`, rows `ATOMS`) or a `dump local`
-/// (`NUMBER OF ENTRIES`, `ENTRIES`) snapshot. The last snapshot in the file is used.
-fn parse_dump(path: &Path, text: &str, count_item: &str, rows_item: &str) -> Result<Dump> {
-    let lines: Vec<&str> = text.lines().collect();
-    let start = lines
-        .iter()
-        .rposition(|l| l.trim() == "ITEM: TIMESTEP")
-        .ok_or_else(|| bad(path, "is not a LAMMPS dump (no ITEM: TIMESTEP)"))?;
-    let mut i = start;
-    let mut count: Option<usize> = None;
-    while i < lines.len() {
-        let l = lines[i].trim();
-        if l == format!("ITEM: {count_item}") {
-            let v = lines.get(i + 1).map(|s| s.trim()).unwrap_or("");
-            count = Some(
-                v.parse()
-                    .map_err(|_| bad(path, format!("bad {count_item} line '{v}'")))?,
-            );
-        }
-        if let Some(rest) = l.strip_prefix(&format!("ITEM: {rows_item}")) {
-            let n = count.ok_or_else(|| bad(path, format!("no {count_item} before the rows")))?;
-            let columns: Vec<String> = rest.split_whitespace().map(String::from).collect();
-            let mut rows = Vec::with_capacity(n);
-            for (k, line) in lines[i + 1..].iter().enumerate() {
-                if rows.len() == n {
-                    break;
-                }
-                let vals: Vec<f64> = line
-                    .split_whitespace()
-                    .map(|t| t.parse::<f64>())
-                    .collect::<std::result::Result<_, _>>()
-                    .map_err(|_| bad(path, format!("line {}: not numbers", i + 2 + k)))?;
-                if vals.len() != columns.len() || vals.iter().any(|v| !v.is_finite()) {
-                    return Err(bad(
-                        path,
-                        format!(
-                            "line {}: expected {} finite numbers, found '{}'",
-                            i + 2 + k,
-                            columns.len(),
-                            line.trim()
-                        ),
-                    ));
-                }
-                rows.push(vals);
-            }
-            if rows.len() != n {
-                return Err(bad(path, format!("truncated: {} of {n} rows", rows.len())));
-            }
-            return Ok(Dump { columns, rows });
-        }
-        i += 1;
-    }
-    Err(bad(path, format!("no ITEM: {rows_item} section")))
-}
-
-/// `key value` lines of `final_scene.txt`.
-fn parse_scene(path: &Path, text: &str) -> Result<HashMap<String, String>> {
-    let mut lines = text.lines();
-    let head = lines.next().unwrap_or("");
-    if head.trim() != format!("aggfab-lammps-final {MANIFEST_VERSION}") {
-        return Err(bad(path, format!("unexpected first line '{head}'")));
-    }
-    let mut m = HashMap::new();
-    for l in lines {
-        if let Some((k, v)) = l.trim().split_once(' ') {
-            m.insert(k.to_string(), v.trim().to_string());
-        }
-    }
-    for k in [
-        "step",
-        "time_s",
-        "atoms",
-        "floor_force_n",
-        "piston_z_m",
-        "piston_force_n",
-        "settled",
-    ] {
-        if !m.contains_key(k) {
-            return Err(bad(path, format!("no '{k}' line")));
-        }
-    }
-    Ok(m)
-}
-
-fn num(path: &Path, m: &HashMap<String, String>, k: &str) -> Result<f64> {
-    let v = &m[k];
-    v.parse::<f64>()
-        .ok()
-        .filter(|x| x.is_finite())
-        .ok_or_else(|| bad(path, format!("'{k}' is '{v}', not a finite number")))
-}
-
-/// Sum of T over the "Loop time of T on P procs ..." lines of a LAMMPS log, and the P of the
-/// last (LAMMPS 2021 has no thermo keyword for the rank count, so the log is where it is).
-fn loop_time_s(text: &str) -> (f64, usize) {
-    let mut total = 0.0;
-    let mut ranks = 0;
-    for r in text.lines().filter_map(|l| l.strip_prefix("Loop time of ")) {
-        let w: Vec<&str> = r.split_whitespace().collect();
-        if let Some(t) = w.first().and_then(|t| t.parse::<f64>().ok()) {
-            total += t;
-        }
-        if let (Some(&"on"), Some(p)) = (w.get(1), w.get(2).and_then(|p| p.parse().ok())) {
-            ranks = p;
-        }
-    }
-    (total, ranks)
-}
-
-/// Rotation taking body-frame points `p` to world points `q` (least squares), and the
-/// translation: `q ≈ R p + t`.
-pub fn fit_rigid(p: &[Vec3], q: &[Vec3]) -> (Matrix3<f64>, Vec3) {
-    let n = p.len().max(1) as f64;
-    let pc = p.iter().sum::<Vec3>() / n;
-    let qc = q.iter().sum::<Vec3>() / n;
-    if p.len() < 2 {
-        return (Matrix3::identity(), qc - pc);
-    }
-    let mut h = Matrix3::zeros();
-    for (a, b) in p.iter().zip(q) {
-        h += (a - pc) * (b - qc).transpose();
-    }
-    let svd = h.svd(true, true);
-    let (u, vt) = (svd.u.expect("u"), svd.v_t.expect("v"));
-    let v = vt.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    let r = v * Matrix3::from_diagonal(&Vec3::new(1.0, 1.0, d)) * u.transpose();
-    (r, qc - r * pc)
-}
-
-/// The unit quaternion of a rotation matrix (Shepperd's method).
-pub fn quat_from_matrix(m: &Matrix3<f64>) -> Quat {
-    let tr = m.trace();
-    let q = if tr > 0.0 {
-        let s = (tr + 1.0).sqrt() * 2.0;
-        Quat {
-            w: 0.25 * s,
-            x: (m[(2, 1)] - m[(1, 2)]) / s,
-            y: (m[(0, 2)] - m[(2, 0)]) / s,
-            z: (m[(1, 0)] - m[(0, 1)]) / s,
-        }
-    } else if m[(0, 0)] > m[(1, 1)] && m[(0, 0)] > m[(2, 2)] {
-        let s = (1.0 + m[(0, 0)] - m[(1, 1)] - m[(2, 2)]).sqrt() * 2.0;
-        Quat {
-            w: (m[(2, 1)] - m[(1, 2)]) / s,
-            x: 0.25 * s,
-            y: (m[(0, 1)] + m[(1, 0)]) / s,
-            z: (m[(0, 2)] + m[(2, 0)]) / s,
-        }
-    } else if m[(1, 1)] > m[(2, 2)] {
-        let s = (1.0 + m[(1, 1)] - m[(0, 0)] - m[(2, 2)]).sqrt() * 2.0;
-        Quat {
-            w: (m[(0, 2)] - m[(2, 0)]) / s,
-            x: (m[(0, 1)] + m[(1, 0)]) / s,
-            y: 0.25 * s,
-            z: (m[(1, 2)] + m[(2, 1)]) / s,
-        }
-    } else {
-        let s = (1.0 + m[(2, 2)] - m[(0, 0)] - m[(1, 1)]).sqrt() * 2.0;
-        Quat {
-            w: (m[(1, 0)] - m[(0, 1)]) / s,
-            x: (m[(0, 2)] + m[(2, 0)]) / s,
-            y: (m[(1, 2)] + m[(2, 1)]) / s,
-            z: 0.25 * s,
-        }
-    };
-    q.normalized()
 }
 
 /// Per atom: body index, capsule index in its template, radius, position.
@@ -741,76 +542,4 @@ fn build_packing(
         packing,
         report,
     })
-}
-
-/// Merges the records of one body pair (or body and wall) that are one touch
-/// ([`crate::dem::sim::merge`]): the force is the sum of the members' (LAMMPS applied them
-/// all), the point their force-weighted mean, the overlap the deepest. Order: the first
-/// member's place in the input.
-fn merge_physical(
-    contacts: Vec<ContactRecord>,
-    radius_of: impl Fn(u32) -> f64,
-) -> Vec<ContactRecord> {
-    use crate::dem::sim::merge::{Candidate, MergeScratch, resolve};
-    let key = |c: &ContactRecord| (c.body_i, c.body_j, c.wall);
-    let mut groups: HashMap<(u32, Option<u32>, Option<u32>), Vec<usize>> = HashMap::new();
-    let mut order = Vec::new();
-    for (i, c) in contacts.iter().enumerate() {
-        groups
-            .entry(key(c))
-            .or_insert_with(|| {
-                order.push(key(c));
-                Vec::new()
-            })
-            .push(i);
-    }
-    let mut out = Vec::with_capacity(contacts.len());
-    let mut scratch = MergeScratch::default();
-    for k in &order {
-        let members = &groups[k];
-        let cands: Vec<Candidate> = members
-            .iter()
-            .map(|&i| {
-                let c = &contacts[i];
-                let r = radius_of(c.body_i).min(c.body_j.map_or(f64::INFINITY, &radius_of));
-                Candidate {
-                    overlap: c.overlap_m.max(1e-300),
-                    normal: c.normal,
-                    point: c.point_m,
-                    radius: r,
-                }
-            })
-            .collect();
-        let mut winner = vec![0; cands.len()];
-        resolve(&cands, &mut winner, &mut scratch);
-        for w in 0..cands.len() {
-            if winner[w] != w {
-                continue;
-            }
-            let (mut f, mut fsum, mut point, mut overlap) =
-                (Vec3::zeros(), 0.0, Vec3::zeros(), 0.0f64);
-            for (m, &win) in winner.iter().enumerate() {
-                if win != w {
-                    continue;
-                }
-                let c = &contacts[members[m]];
-                let fm = c.normal * c.fn_n + c.ft_n;
-                f += fm;
-                fsum += fm.norm();
-                point += c.point_m * fm.norm().max(1e-300);
-                overlap = overlap.max(c.overlap_m);
-            }
-            let base = contacts[members[w]];
-            let n = base.normal;
-            let fn_n = f.dot(&n);
-            out.push(ContactRecord {
-                point_m: point / fsum.max(1e-300 * cands.len() as f64),
-                fn_n,
-                ft_n: f - n * fn_n,
-                overlap_m: overlap,
-                ..base
-            });
-        }
-    }
-    out
 }

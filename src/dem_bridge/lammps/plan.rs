@@ -111,7 +111,7 @@ pub fn plan_scene(
     if cfg.load.is_some() {
         return Err(Error::input(
             "[load]",
-            "the LAMMPS deck does not replay the design-load piston of a pour",
+            "the LAMMPS deck does not replay a design-load piston (the [load] phase)",
             "write the deck without a [load] (aggfab validate --load-model linear), and judge the design load by linear scaling",
         ));
     }
