@@ -2,7 +2,8 @@
 //!
 //! Header: the settings as comments, the bead model, heating (M104/M109, M140/M190 when the bed
 //! is heated), `G21 G90 M82`, `G92 E0`. Per layer: `;LAYER_CHANGE`, `;Z:`, `;HEIGHT:`, `G92 E0`
-//! (absolute E restarts every layer), the Z move; per feature `;TYPE:` and `;WIDTH:`. Footer:
+//! (absolute E restarts every layer), the region comments of [`super::regions`], the Z move; per
+//! feature `;TYPE:` and `;WIDTH:`. Footer:
 //! heaters off, the printer's end G-code, and the totals in PrusaSlicer's comment form.
 
 use super::motion::{self, Event};
@@ -124,6 +125,7 @@ pub fn write_gcode(
         writeln!(b, "{line}")?;
     }
     writeln!(b, "G92 E0")?;
+    b.extend_from_slice(super::regions::PrintRegions::gcode_header(tp).as_bytes());
     w.write_all(&b)?;
     b.clear();
 
@@ -140,7 +142,12 @@ pub fn write_gcode(
                 fixed(&mut b, l.z_mm, 4);
                 b.extend_from_slice(b"\n;HEIGHT:");
                 fixed(&mut b, l.height_mm, 4);
-                b.extend_from_slice(b"\nG92 E0\nG1 Z");
+                b.push(b'\n');
+                b.extend_from_slice(
+                    super::regions::PrintRegions::gcode_layer_lines(l, s.infill_density)
+                        .as_bytes(),
+                );
+                b.extend_from_slice(b"G92 E0\nG1 Z");
                 e = 0.0;
                 fixed(&mut b, l.z_mm, 4);
                 b.extend_from_slice(b" F");

@@ -6,6 +6,8 @@
 //! - [`slice_solid`] / [`slice_mesh`]: [`Layers`] (islands: outer contours and holes);
 //! - [`plan_toolpaths`]: [`Toolpaths`] (perimeters, narrow-region rule, rectilinear infill, order);
 //! - [`compute_stats`]: [`SliceStats`] (lengths, material, time, wall thickness, per layer);
+//! - [`PrintRegions`]: what each island of each layer is made of and where it lies (for the
+//!   thermal stage's local strains; written into the G-code as region comments);
 //! - [`write_gcode`]: the G-code program.
 //!
 //! [`slice_file`] runs them all. The default settings are the study's process
@@ -15,15 +17,18 @@ pub mod gcode;
 pub mod input;
 pub mod motion;
 pub mod polygon;
+pub mod regions;
 pub mod settings;
 pub mod slice;
 pub mod stats;
 pub mod toolpath;
+pub mod wall_measure;
 
 pub use gcode::write_gcode;
 pub use input::{MeshReport, SolidMesh, load_stl, validate_mesh};
 pub use motion::{bead_area_mm2, e_per_mm};
 pub use polygon::{Island, Point2};
+pub use regions::{PrintRegions, Region, RegionKind, RegionLayer};
 pub use settings::{NarrowRule, Overrides, Printer, SliceSettings};
 pub use slice::{Layer, Layers, slice_solid};
 pub use stats::{LayerStats, SliceStats, WallClass, compute_stats};
@@ -108,7 +113,9 @@ pub struct SliceJob {
 pub fn slice_solid_job(mut solid: SolidMesh, settings: &SliceSettings) -> Result<SliceJob> {
     let placement = place_on_bed(&mut solid, settings)?;
     let layers = slice_solid(&solid, settings)?;
-    let toolpaths = plan_toolpaths(&layers, settings);
+    let mut toolpaths = plan_toolpaths(&layers, settings);
+    toolpaths.placement_mm = placement.translation_mm;
+    wall_measure::measure_infilled_walls(&mut toolpaths, &layers, &solid.mesh)?;
     let factors = stats::speed_factors(&toolpaths, settings);
     let stats = compute_stats(
         &toolpaths,

@@ -9,14 +9,14 @@ use i_overlay::float::simplify::SimplifyShape;
 use i_overlay::float::single::SingleFloatOverlay;
 use i_overlay::mesh::float::outline::offset::OutlineOffset;
 use i_overlay::mesh::float::style::{LineJoin, OutlineStyle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A point in the layer plane, mm.
 pub type Point2 = [f64; 2];
 
 /// A connected region of a layer: one outer contour (counter-clockwise) and its holes
 /// (clockwise). Contours are implicitly closed (the last point connects to the first).
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Island {
     pub contour: Vec<Point2>,
     pub holes: Vec<Vec<Point2>>,

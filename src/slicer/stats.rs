@@ -9,13 +9,16 @@ use serde::{Deserialize, Serialize};
 /// One class of printed material by wall thickness.
 ///
 /// - hollow regions (contour only): `thickness_mm` = perimeters placed × bead width;
-/// - regions with infill: `thickness_mm` = the island's equivalent inscribed radius `2·A/P`
-///   (A the island's area, P the length of all its boundaries): half the local solid section —
-///   exact for a disc (its radius) and for any polygon with an incircle (a square of side a:
-///   a/2); for an elongated strip of width W it gives W, up to twice the true half-width.
+/// - regions with infill: `thickness_mm` = the slab with the island's mean diffusion distance
+///   to the part's surface, `2·mean distance` measured in 3-D ([`super::wall_measure`]): a
+///   long square prism of side a gives a/3, a long rod of radius R gives 2R/3. (An earlier
+///   `2·A/P` gave a strip its full width, twice the half-width the debinding model had been
+///   calibrated on, and ignored venting through the top and bottom.) The calibration cuboids
+///   are sliced and measured the same way (`thermal::part::PartGeometry::sliced_cuboid`), so the
+///   calibration and the prediction agree on what "thickness" means.
 ///
-/// Infilled islands are grouped in bins of 0.1 mm of `2·A/P` (the class carries the
-/// volume-weighted mean of its bin); hollow islands by their perimeter count.
+/// Infilled islands are grouped in bins of 0.1 mm (the class carries the volume-weighted mean
+/// of its bin); hollow islands by their perimeter count.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WallClass {
     pub thickness_mm: f64,
@@ -241,11 +244,9 @@ pub fn compute_stats(
             islands += 1;
             if isl.hollow.is_none() {
                 layer_infilled += 1;
-                let t = if isl.boundary_mm > 0.0 {
-                    2.0 * isl.area_mm2 / isl.boundary_mm
-                } else {
-                    0.0
-                };
+                let t = isl
+                    .slab_thickness_mm
+                    .unwrap_or_else(|| super::toolpath::slab_equivalent_mm(&isl.outline));
                 let c = classes.entry(((t / 0.1).floor() as i64, true)).or_default();
                 c.0 += vol;
                 c.1 += vol * t;

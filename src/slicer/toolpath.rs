@@ -20,7 +20,8 @@
 //! nearer end).
 
 use super::polygon::{
-    Island, Point2, dist, intersect, loop_length, offset, offset_round, polyline_length, total_area,
+    Island, Point2, dist, intersect, loop_length, offset, offset_round, polyline_length,
+    simplify_loop, total_area,
 };
 use super::settings::SliceSettings;
 use super::slice::Layers;
@@ -94,6 +95,80 @@ pub struct IslandPlan {
     pub hollow: Option<Hollow>,
     pub perimeter_mm: f64,
     pub infill_mm: f64,
+    /// The island's outline simplified to [`REGION_OUTLINE_TOLERANCE_MM`]: where this region
+    /// lies, for the thermal stage's strain field (written into the G-code as a region comment).
+    pub outline: Island,
+    /// Thickness of the slab (vented at one face) with the same mean diffusion distance as the
+    /// island, mm: the wall measure of infilled regions, measured in 3-D on the part by the slice
+    /// job ([`super::wall_measure`]). `None` until then, and always for hollow islands, whose
+    /// wall is their perimeters' width (toolpaths planned from layers alone fall back on the
+    /// in-plane [`slab_equivalent_mm`] of the outline in the statistics).
+    pub slab_thickness_mm: Option<f64>,
+}
+
+/// Deviation allowed when an island's outline is simplified for the region map, mm: a tenth
+/// of the 0.5 mm strain-field cell, far below the shrinkage displacements it places (~0.1 mm
+/// differences between regions).
+pub const REGION_OUTLINE_TOLERANCE_MM: f64 = 0.05;
+/// Sample spacing of [`slab_equivalent_mm`], mm (at most [`SLAB_SAMPLES_MAX`] samples).
+pub const SLAB_SAMPLE_SPACING_MM: f64 = 0.05;
+/// Largest number of samples per island in [`slab_equivalent_mm`].
+pub const SLAB_SAMPLES_MAX: f64 = 40_000.0;
+
+/// The slab equivalent to an island for diffusion to its sides: `L = 2·mean distance to the
+/// nearest side` (in a slab of thickness L vented at one face the distance is uniform on
+/// [0, L]). A strip of width W gives W/2 (its half-width), a square of side a gives a/3, a disc
+/// of radius R gives 2R/3 (more of a disc lies near its rim than a slab's near its face).
+/// Additive over the area, so a junction of two strips weighs what its area weighs, unlike the
+/// inscribed radius (set by the thickest point) or `2·A/P` (a strip's full width). Midpoint
+/// samples on a square grid; 0 for an empty island.
+pub fn slab_equivalent_mm(isl: &Island) -> f64 {
+    let area = isl.area_mm2();
+    if !(area > 0.0) || isl.contour.len() < 3 {
+        return 0.0;
+    }
+    let h = SLAB_SAMPLE_SPACING_MM.max((area / SLAB_SAMPLES_MAX).sqrt());
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in &isl.contour {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let (nx, ny) = (
+        ((hi[0] - lo[0]) / h).ceil() as usize,
+        ((hi[1] - lo[1]) / h).ceil() as usize,
+    );
+    let (mut sum, mut n) = (0.0, 0usize);
+    for i in 0..nx {
+        for j in 0..ny {
+            let p = [lo[0] + (i as f64 + 0.5) * h, lo[1] + (j as f64 + 0.5) * h];
+            if isl.contains(p) {
+                sum += isl.boundary_distance(p);
+                n += 1;
+            }
+        }
+    }
+    if n == 0 { 0.0 } else { 2.0 * sum / n as f64 }
+}
+
+/// `isl` simplified to [`REGION_OUTLINE_TOLERANCE_MM`]; loops too small to survive keep their
+/// points (contour) or are dropped (holes below the tolerance).
+fn region_outline(isl: &Island) -> Island {
+    let contour = simplify_loop(&isl.contour, REGION_OUTLINE_TOLERANCE_MM);
+    Island {
+        contour: if contour.is_empty() {
+            isl.contour.clone()
+        } else {
+            contour
+        },
+        holes: isl
+            .holes
+            .iter()
+            .map(|h| simplify_loop(h, REGION_OUTLINE_TOLERANCE_MM))
+            .filter(|h| !h.is_empty())
+            .collect(),
+    }
 }
 
 /// One layer's paths, in print order.
@@ -112,6 +187,9 @@ pub struct LayerPaths {
 pub struct Toolpaths {
     pub layers: Vec<LayerPaths>,
     pub extrusion_width_mm: f64,
+    /// Translation that put the part from its file's frame onto the bed, mm (zero until the
+    /// slice job places it): file coordinates = bed coordinates − this.
+    pub placement_mm: [f64; 3],
 }
 
 /// Plans every layer (in parallel: layers are independent until they are ordered).
@@ -154,6 +232,7 @@ pub fn plan_toolpaths(layers: &Layers, s: &SliceSettings) -> Toolpaths {
     Toolpaths {
         layers: out,
         extrusion_width_mm: s.extrusion_width_mm,
+        placement_mm: [0.0; 3],
     }
 }
 
@@ -216,6 +295,8 @@ fn plan_island(
         hollow: None,
         perimeter_mm,
         infill_mm: 0.0,
+        outline: region_outline(isl),
+        slab_thickness_mm: None,
     };
     let rho = s.infill_density;
     let decide = || -> std::result::Result<Vec<Island>, Hollow> {

@@ -382,18 +382,25 @@ fn vertices_exactly_on_the_slice_plane_are_handled() {
 #[test]
 fn wall_thickness_of_a_hollow_and_a_full_cuboid() {
     // SPEC §3's cuboid 15 × 3.54 × 3.54 mm, upright. At 0 % infill every class is one
-    // contour thick (0.6 mm). At 100 % the section 3.54 × 3.54 mm gets infill and its class is
-    // 2A/P = a/2 = 1.77 mm (half the section).
+    // contour thick (0.6 mm). At 100 % the section 3.54 × 3.54 mm gets infill and its wall is
+    // the slab with its mean 3-D distance to the surface: a square's mean distance to its
+    // nearest side is a/6, so L = a/3 = 1.18 mm away from the ends (src/slicer/wall_measure.rs);
+    // the end layers vent through the end faces too and are thinner.
     let mesh = boxed(3.54, 3.54, 15.0);
     let j = job(&mesh, &settings(0.0));
     assert_eq!(j.stats.wall_thickness.len(), 1);
     assert!(!j.stats.wall_thickness[0].infilled);
     assert!((j.stats.wall_thickness[0].thickness_mm - 0.6).abs() < 1e-9);
     let j = job(&mesh, &settings(1.0));
+    let mid = &j.toolpaths.layers[j.toolpaths.layers.len() / 2].islands[0];
+    let l = mid.slab_thickness_mm.expect("an infilled island is measured");
+    // Midpoints of ≤ 1500 cells (a distance with kinks on the diagonals): within 0.5 %.
+    assert!((l - 3.54 / 3.0).abs() < 0.005 * 1.18, "middle layer {l}");
     let c = &j.stats.wall_thickness;
-    assert_eq!(c.len(), 1, "{c:?}");
-    assert!(c[0].infilled);
-    assert!((c[0].thickness_mm - 1.77).abs() < 1e-6);
+    assert!(c.iter().all(|w| w.infilled && w.thickness_mm <= 1.18 * 1.005), "{c:?}");
+    let mean: f64 = c.iter().map(|w| w.thickness_mm * w.volume_fraction).sum();
+    // 30 layers, the two at each end thinner: the mean lies a few % below a/3.
+    assert!(mean > 0.9 * 1.18 && mean < 1.18, "{mean}");
     // 100 % infill: nearly solid (the rounded bead leaves the corners of each line empty)
     assert!(j.stats.solid_fraction > 0.75 && j.stats.solid_fraction < 1.0);
 }
