@@ -1,5 +1,5 @@
 //! Thermal stage benchmark: the stiff integrator's step-size/accuracy trade, the spatial
-//! resolution trade, the explicit-method step count it avoids, and the fidelity knob's speed.
+//! resolution trade, the explicit-method step count it avoids, and the shrinkage models' speed.
 //!
 //! Run: `cargo bench --bench thermal` (about two minutes on 2 cores; `-- --q-only` for the
 //! MSC sensitivity table alone). Prints Markdown tables (docs/thermal.md). Times are medians of repeated runs, reported as ratios to the default
@@ -12,7 +12,7 @@ use aggfab::thermal::fit;
 use aggfab::thermal::part::{CuboidPose, PartGeometry};
 use aggfab::thermal::program::{FurnaceProgram, KELVIN_OFFSET, StageRole};
 use aggfab::thermal::stiff::Tolerances;
-use aggfab::thermal::{self, Fidelity, Request, ThermalMaterial};
+use aggfab::thermal::{self, Request, ShrinkageModel, ThermalMaterial};
 use std::time::Instant;
 
 struct Case {
@@ -150,7 +150,7 @@ fn q_sensitivity(m0: &ThermalMaterial) {
                 program: p,
                 part: &part,
                 powder_bed: false,
-                fidelity: Fidelity::Kinetic,
+                shrinkage_model: ShrinkageModel::Kinetic,
                 mass_loss: false,
                 settings: DebindSettings {
                     sample_dt_s: 120.0,
@@ -259,10 +259,10 @@ filament piece, and the tetrahedron in air and in a powder bed (5 runs). Default
         );
     }
 
-    // 4. Fidelity: empirical vs kinetic shrinkage (shrinkage only, as compensation asks).
+    // 4. Shrinkage model: empirical vs kinetic shrinkage (shrinkage only, as compensation asks).
     let p = FurnaceProgram::study();
     let part = PartGeometry::study_tetrahedron();
-    let time = |fid: Fidelity, reps: usize| {
+    let time = |fid: ShrinkageModel, reps: usize| {
         let mut ts = Vec::new();
         let mut last = None;
         for _ in 0..reps {
@@ -272,7 +272,7 @@ filament piece, and the tetrahedron in air and in a powder bed (5 runs). Default
                 program: &p,
                 part: &part,
                 powder_bed: false,
-                fidelity: fid,
+                shrinkage_model: fid,
                 mass_loss: false,
                 settings: DebindSettings::default(),
             })
@@ -283,11 +283,11 @@ filament piece, and the tetrahedron in air and in a powder bed (5 runs). Default
         ts.sort_by(f64::total_cmp);
         (ts[ts.len() / 2], last.unwrap())
     };
-    let (te, re) = time(Fidelity::Empirical, 200);
-    let (tk, rk) = time(Fidelity::Kinetic, 5);
-    println!("\n## Fidelity (study tetrahedron, study program, shrinkage only)\n");
+    let (te, re) = time(ShrinkageModel::Empirical, 200);
+    let (tk, rk) = time(ShrinkageModel::Kinetic, 5);
+    println!("\n## Shrinkage model (study tetrahedron, study program, shrinkage only)\n");
     println!(
-        "| fidelity | time (s) | ratio to empirical | LD (%) | PD (%) | debinding steps | MSC evaluations |"
+        "| model | time (s) | ratio to empirical | LD (%) | PD (%) | debinding steps | MSC evaluations |"
     );
     println!("|---|---|---|---|---|---|---|");
     for (name, t, r) in [("empirical", te, &re), ("kinetic", tk, &rk)] {

@@ -211,7 +211,7 @@ pub mod profiles {
     use aggfab::dem::{BodyTemplate, SceneConfig, SceneKind};
     use aggfab::geometry::{Resolution, Shape, ShapeKind};
     use aggfab::slicer::{Overrides, SliceSettings};
-    use aggfab::thermal::sintering::{self, Fidelity};
+    use aggfab::thermal::sintering::{self, ShrinkageModel};
     use aggfab::thermal::{CuboidPose, FurnaceProgram, PartGeometry, ThermalMaterial};
     use std::path::PathBuf;
     use std::sync::OnceLock;
@@ -250,9 +250,13 @@ pub mod profiles {
                 .is_ok()
             {
                 let part = PartGeometry::calibration_cuboid(false, CuboidPose::Upright);
-                if let Ok(sh) = sintering::predict(&material, &p, &part, Fidelity::Empirical, None)
-                {
-                    assert!(sh.ld.total_pct.is_finite() && sh.pd.total_pct.is_finite());
+                // The table answers on its own program and refuses any other with an input
+                // error (never an internal one, never a silent answer).
+                match sintering::predict(&material, &p, &part, ShrinkageModel::Empirical, None) {
+                    Ok(sh) => {
+                        assert!(sh.ld.total_pct.is_finite() && sh.pd.total_pct.is_finite())
+                    }
+                    Err(e) => assert!(!matches!(e, aggfab::Error::Internal(_)), "{e}"),
                 }
             }
         }

@@ -17,6 +17,8 @@ pub mod shape;
 pub mod shape_args;
 pub mod slice;
 pub mod thermal;
+pub mod thermal_fit;
+pub mod thermal_part;
 pub mod validate;
 
 use aggfab::Result;

@@ -1,156 +1,175 @@
 //! `aggfab thermal`: the furnace simulation of a part (debinding mass loss, defect risk,
-//! sintering shrinkage), its curves as CSV and SVG, and `--fit`, the calibration routine.
+//! sintering shrinkage per printed region and the sintered shape), its curves as CSV and SVG,
+//! and `--fit`, the calibration routine.
 
-use aggfab::output::write_atomic;
-use aggfab::thermal::{
-    self, DebindSettings, Fidelity, FurnaceProgram, PartGeometry, Request, ThermalMaterial,
+use super::thermal_part::{
+    DescribedPart, load_material, load_program, numerics, parse_fidelity, part_from_gcode,
+    part_from_numbers, slice_settings, study_tetrahedron,
 };
+use aggfab::geometry::{self, Resolution, ShapeKind, Vec3};
+use aggfab::output::write_atomic;
+use aggfab::pipeline::Fidelity;
+use aggfab::thermal::{self, Request, ShrinkageModel};
 use aggfab::{Error, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 #[command(
-    after_help = "Without --infill/--wall-mm the part is the study's printed tetrahedron (hollow upright rods, \
-50 % infill horizontal rods); without --program the study's three-stage program \
-(profiles/furnace/study-three-stage.toml); without --material the study feedstock \
+    after_help = "The part: --part STL (aggfab slices it with the study process), --gcode (an aggfab G-code: \
+its region comments and footer), --shape KIND with the shape flags (built, then sliced), or --infill F \
+[--wall-mm MM] alone (one structure, no geometry: uniform strains). Without any: the study's printed \
+tetrahedron (3 mm rods, 20 mm edge, 50 % infill), sliced. Without --program the study's three-stage \
+program (profiles/furnace/study-three-stage.toml); without --material the study feedstock \
 (profiles/material/alumina-eva-50.toml).\n\
-Examples:\n  aggfab thermal --json\n  aggfab thermal --infill 1 --program profiles/furnace/tga-5c-per-min.toml\n  \
-aggfab thermal --infill 0 --wall-mm 0.6 --powder-bed --plot furnace.svg --csv furnace.csv\n  \
-aggfab thermal --fit            (refit the [debinding] and [sintering] parameters; prints the facts)"
+Shrinkage model (--shrinkage-model): auto runs SPEC §3's table on the program it was measured on and \
+the master sintering curve on any other; empirical is refused off that program.\n\
+--fidelity sets the numerics (the same words on every subcommand): fast = 6 debinding cells, rtol 1e-3, \
+1.5 mm strain-field cells; standard = 12 cells, rtol 1e-4, 1 mm cells; paper = 24 cells, rtol 1e-5, \
+0.5 mm cells (docs/thermal.md gives what each costs and buys).\n\
+Examples:\n  aggfab thermal --json\n  aggfab thermal --powder-bed --overlay tetra-sintered.svg\n  \
+aggfab thermal --infill 1 --program profiles/furnace/tga-5c-per-min.toml --plot tga.svg --csv tga.csv\n  \
+aggfab thermal --part tetra.stl --infill 0.5 --json\n  aggfab thermal --fit > fitted-material.toml"
 )]
 pub struct ThermalArgs {
-    /// Infill fraction of the part, 0..1 (0: hollow, contour only)
+    /// Infill fraction, 0..1 (0: hollow, contour only). Alone: a part of one structure (uniform
+    /// strains); with --part or --shape: the density the part is sliced with. Default: the
+    /// study's 0.5 when slicing
     #[arg(long, value_name = "F", allow_negative_numbers = true)]
     pub infill: Option<f64>,
-    /// Wall thickness, mm: the diffusion path (bead width × perimeters for hollow walls, half
-    /// the solid section for infilled ones); default 0.6 hollow, 1.77 infilled
+    /// With --infill alone: the wall thickness, mm, the debinding model's diffusion path
+    /// (default 0.6 for a hollow wall, 1.63 for an infilled one: the 100 % cuboid's)
     #[arg(long = "wall-mm", value_name = "MM", allow_negative_numbers = true)]
     pub wall_mm: Option<f64>,
-    /// Furnace program (TOML, see profiles/furnace/)
+    /// The part as an STL (print frame, PD = +z unless --pd): aggfab slices it with the study
+    /// process (--infill overrides the density); default: the study tetrahedron
+    #[arg(long = "part", value_name = "IN.stl", conflicts_with_all = ["gcode", "wall_mm", "shape"])]
+    pub part: Option<PathBuf>,
+    /// The print as G-code made by `aggfab slice` (its region comments and footer carry the
+    /// slicer's measurements); default: none
+    #[arg(long = "gcode", value_name = "IN.gcode", conflicts_with_all = ["part", "wall_mm", "infill", "shape"])]
+    pub gcode: Option<PathBuf>,
+    /// A built-in aggregate (tetrapod, dolos, tetrahedron, star, cross, sphere, custom), built
+    /// with the shape flags and sliced; default: the study tetrahedron
+    #[arg(long, value_name = "KIND", value_parser = super::parse_arg::<ShapeKind>, conflicts_with = "wall_mm")]
+    pub shape: Option<ShapeKind>,
+    #[command(flatten)]
+    pub shape_flags: super::shape_args::ShapeFlags,
+    /// Print direction in the STL's frame, "X,Y,Z" (--part only); default 0,0,1
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,0,1")]
+    pub pd: String,
+    /// Furnace program (TOML, see profiles/furnace/); default: the study's three-stage program
     #[arg(long, value_name = "FILE")]
     pub program: Option<PathBuf>,
-    /// Material profile with [debinding] and [sintering] sections
+    /// Material profile with [debinding] and [sintering] sections; default: the study
+    /// feedstock
     #[arg(long, value_name = "FILE")]
     pub material: Option<PathBuf>,
-    /// Partial debinding with the part buried in a powder bed (wicks the melt out)
-    /// The printed part as an STL: aggfab slices it (study process, --infill overrides) and
-    /// reads its wall thicknesses and infill from the slice
-    #[arg(long = "part", value_name = "IN.stl", conflicts_with_all = ["gcode", "wall_mm"])]
-    pub part: Option<PathBuf>,
-    /// The print as G-code made by `aggfab slice` (its footer carries the slicer's measurements)
-    #[arg(long = "gcode", value_name = "IN.gcode", conflicts_with_all = ["part", "wall_mm", "infill"])]
-    pub gcode: Option<PathBuf>,
+    /// Partial debinding with the part buried in a powder bed (wicks the melt out); default:
+    /// in air
     #[arg(long = "powder-bed")]
     pub powder_bed: bool,
-    /// Shrinkage model: empirical (calibration table, fast) or kinetic (follows the program)
-    #[arg(long, default_value = "kinetic", value_parser = super::parse_arg::<Fidelity>)]
+    /// Shrinkage model: auto (the table on its own program, the master sintering curve
+    /// elsewhere), empirical or kinetic
+    #[arg(long = "shrinkage-model", value_enum, default_value_t = ShrinkageModel::Auto)]
+    pub shrinkage_model: ShrinkageModel,
+    /// Numerics preset: fast, standard or paper (see below)
+    #[arg(long, value_name = "PRESET", default_value = "standard", value_parser = parse_fidelity)]
     pub fidelity: Fidelity,
     /// Print one JSON object
     #[arg(long)]
     pub json: bool,
-    /// Write temperature/mass and shrinkage vs time as SVG
+    /// Write temperature/mass and shrinkage vs time as SVG; default: none
     #[arg(long, value_name = "OUT.svg")]
     pub plot: Option<PathBuf>,
-    /// Write the curves as CSV
+    /// Write the curves as CSV; default: none
     #[arg(long, value_name = "OUT.csv")]
     pub csv: Option<PathBuf>,
-    /// Run the calibration fit on SPEC §3's facts instead of a simulation
+    /// Write the predicted sintered part over the nominal as SVG (needs a mesh: --part,
+    /// --shape or the default part); default: none
+    #[arg(long, value_name = "OUT.svg")]
+    pub overlay: Option<PathBuf>,
+    /// Run the calibration fit on SPEC §3's facts instead of a simulation: prints the fitted
+    /// material profile (TOML, the facts as comments) or, with --json, one object
     #[arg(long)]
     pub fit: bool,
 }
 
-/// The material from `--material` or the embedded study profile.
-pub fn load_material(path: Option<&Path>) -> Result<ThermalMaterial> {
-    match path {
-        Some(p) => ThermalMaterial::from_toml_file(p),
-        None => Ok(ThermalMaterial::study()),
+fn describe(args: &ThermalArgs) -> Result<DescribedPart> {
+    let pd = thermal::compensate::parse_pd(&args.pd)?;
+    if let Some(g) = &args.gcode {
+        return part_from_gcode(g);
     }
-}
-
-/// The program from `--program` or the embedded study program.
-pub fn load_program(path: Option<&Path>) -> Result<FurnaceProgram> {
-    match path {
-        Some(p) => FurnaceProgram::from_toml_file(p),
-        None => Ok(FurnaceProgram::study()),
+    if let Some(stl) = &args.part {
+        let solid = aggfab::slicer::load_stl(stl)?;
+        let label = stl.display().to_string();
+        return DescribedPart::sliced(solid.mesh, Vec::new(), pd, slice_settings(args.infill)?, &label);
     }
-}
-
-/// The part from `--infill`/`--wall-mm`, or the study tetrahedron.
-/// The part a thermal run describes: sliced from an STL (`--part`, or the compensated input),
-/// read from an aggfab G-code (`--gcode`), or given as numbers (`--infill`, `--wall-mm`).
-pub fn describe_part(
-    stl: Option<&Path>,
-    gcode: Option<&Path>,
-    pd: aggfab::geometry::Vec3,
-    infill: Option<f64>,
-    wall_mm: Option<f64>,
-) -> Result<PartGeometry> {
-    if let Some(g) = gcode {
-        if infill.is_some() || wall_mm.is_some() || stl.is_some() {
-            return Err(Error::input(
-                "--gcode",
-                "the G-code already fixes the part",
-                "drop --part, --infill and --wall-mm with --gcode",
-            ));
-        }
-        return PartGeometry::from_gcode_file(g);
+    if let Some(kind) = args.shape {
+        let custom = args.shape_flags.custom()?;
+        let (shape, _, mesh) =
+            geometry::make_shape(kind, &args.shape_flags.request(), custom, Resolution::Coarse)?;
+        let d = Vec3::from(shape.pd);
+        return DescribedPart::sliced(mesh, shape.capsules, d, slice_settings(args.infill)?, kind.name());
     }
-    match (stl, wall_mm) {
-        (Some(path), None) => {
-            let settings = aggfab::slicer::SliceSettings::load(
-                &[],
-                &aggfab::slicer::Overrides {
-                    infill_density: infill,
-                    ..Default::default()
-                },
-            )?;
-            let solid = aggfab::slicer::load_stl(path)?;
-            PartGeometry::from_mesh(&solid.mesh, pd, &settings, &path.display().to_string())
-        }
-        _ => part_from_args(infill, wall_mm),
-    }
-}
-
-pub fn part_from_args(infill: Option<f64>, wall_mm: Option<f64>) -> Result<PartGeometry> {
-    match (infill, wall_mm) {
-        (None, None) => Ok(PartGeometry::study_tetrahedron()),
-        (Some(f), w) => PartGeometry::from_infill_and_wall(f, w),
-        (None, Some(_)) => Err(Error::input(
+    if args.wall_mm.is_some() && args.infill.is_none() {
+        return Err(Error::input(
             "--wall-mm",
             "a wall thickness needs the infill it belongs to",
             "add --infill 0 for a hollow wall or --infill F for an infilled one",
-        )),
+        ));
+    }
+    match args.infill {
+        Some(f) => part_from_numbers(f, args.wall_mm),
+        None => study_tetrahedron(None),
     }
 }
 
 pub fn run(args: ThermalArgs) -> Result<()> {
-    if let Some(p) = &args.plot {
+    for p in [&args.plot, &args.overlay].into_iter().flatten() {
         thermal::curves::check_plot_path(p)?;
     }
     let material = load_material(args.material.as_deref())?;
+    let num = numerics(args.fidelity);
     if args.fit {
-        return run_fit(&material, args.json);
+        return super::thermal_fit::run_fit(
+            &material,
+            args.material.as_deref(),
+            &num.debinding,
+            args.json,
+        );
     }
     let program = load_program(args.program.as_deref())?;
-    let part = describe_part(
-        args.part.as_deref(),
-        args.gcode.as_deref(),
-        aggfab::geometry::Vec3::z(),
-        args.infill,
-        args.wall_mm,
-    )?;
-    let req = Request {
+    let described = describe(&args)?;
+    if args.overlay.is_some() && described.mesh.is_none() {
+        return Err(Error::input(
+            "--overlay",
+            "the picture needs the part's mesh, and this part is given without one",
+            "give the part as --part STL or --shape KIND (or leave them out for the study tetrahedron)",
+        ));
+    }
+    let pd = thermal::compensate::parse_pd(&args.pd)?;
+    let run = thermal::simulate(&Request {
         material: &material,
         program: &program,
-        part: &part,
+        part: &described.part,
         powder_bed: args.powder_bed,
-        fidelity: args.fidelity,
+        shrinkage_model: args.shrinkage_model,
         mass_loss: true,
-        settings: DebindSettings::default(),
+        settings: num.debinding,
+    })?;
+    let local = match &described.regions {
+        Some(r) => Some(thermal::predict_local(
+            &run.structures.strains(),
+            r,
+            pd,
+            described.mesh.as_ref(),
+            &described.capsules,
+            &num.local,
+        )?),
+        None => None,
     };
-    let run = thermal::simulate(&req)?;
-    let inputs: Vec<&Path> = [
+    let mut inputs: Vec<&Path> = [
         args.program.as_deref(),
         args.material.as_deref(),
         args.part.as_deref(),
@@ -159,89 +178,51 @@ pub fn run(args: ThermalArgs) -> Result<()> {
     .into_iter()
     .flatten()
     .collect();
+    inputs.extend(args.shape_flags.inputs());
+    let label = described.part.label.clone();
     if args.plot.is_some() || args.csv.is_some() {
         let pts = thermal::curves::history(&run, &program, &material)?;
         if let Some(path) = &args.csv {
             write_atomic(path, &inputs, |w| thermal::curves::write_csv(w, &pts))?;
         }
         if let Some(path) = &args.plot {
-            let title = format!("{} — {}", part.label, program.name);
-            let svg = thermal::curves::render_svg(&pts, &title)?;
+            let svg = thermal::curves::render_svg(&pts, &format!("{label} — {}", program.name))?;
             aggfab::output::write_bytes_atomic(path, &inputs, svg.as_bytes())?;
         }
     }
-    let summary = thermal::ThermalSummary::new(&run)
+    if let (Some(path), Some(l), Some(mesh)) = (&args.overlay, &local, &described.mesh)
+        && let (Some(sintered), Some(dev)) = (&l.sintered, &l.deviation)
+    {
+        let vs_nominal = thermal::compensate::deviation(sintered, mesh, false)?;
+        let svg = thermal::overlay::render(
+            mesh,
+            &[
+                thermal::overlay::OverlayCase {
+                    sintered,
+                    signed_mm: &vs_nominal.signed_mm,
+                    caption: "printed at nominal size, sintered".into(),
+                },
+                thermal::overlay::OverlayCase {
+                    sintered: &dev.aligned,
+                    signed_mm: &dev.signed_mm,
+                    caption: format!(
+                        "against a uniform shrink of the nominal (largest {:.3} mm)",
+                        dev.max_mm
+                    ),
+                },
+            ],
+            &format!("{label} — {}", program.name),
+        )?;
+        aggfab::output::write_bytes_atomic(path, &inputs, svg.as_bytes())?;
+    }
+    let mut summary = thermal::ThermalSummary::new(&run, local.as_ref())
         .ok_or_else(|| Error::Internal("the run has no mass-loss result".into()))?;
+    summary.notes.extend(described.notes.iter().cloned());
     if args.json {
         return super::print_json(&summary);
     }
-    outln!(
-        "{} in {} ({} fidelity{})",
-        summary.part,
-        summary.program,
-        fidelity_name(summary.fidelity),
-        if summary.powder_bed {
-            ", powder bed"
-        } else {
-            ""
-        }
-    );
-    outln!(
-        "  mass loss (organic content {:.1} %):",
-        summary.organic_content_pct
-    );
-    for s in &summary.mass_loss_stages {
-        outln!(
-            "    {:<45} {:6.2} %  (cumulative {:6.2} %)",
-            s.name,
-            s.loss_pct,
-            s.cumulative_pct
-        );
-    }
-    outln!(
-        "    peak rate {:.4} %/min at {:.0} °C; rate peaks at {}",
-        summary.peak_mass_loss_rate_pct_per_min,
-        summary.peak_mass_loss_rate_temp_c,
-        summary
-            .mass_loss_rate_peaks_c
-            .iter()
-            .map(|t| format!("{t:.0} °C"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    let d = &summary.defect;
-    outln!(
-        "  defect risk: {} (index {:.2}: gas load {:.1} % vs critical {:.1} %, {} mm wall, {:.0} °C)",
-        d.level,
-        d.index,
-        d.trapped_gas_pct,
-        d.critical_trapped_gas_pct,
-        d.limiting_thickness_mm,
-        d.at_temp_c
-    );
-    outln!("  linear shrinkage (positive = shrinks):      LD            PD");
-    for s in &summary.shrinkage_stages {
-        outln!(
-            "    {:<38} {:6.2} ± {:4.2} %  {:6.2} ± {:4.2} %",
-            s.stage,
-            s.ld_pct,
-            s.ld_sd_pct,
-            s.pd_pct,
-            s.pd_sd_pct
-        );
-    }
-    outln!(
-        "    {:<38} {:6.2} ± {:4.2} %  {:6.2} ± {:4.2} %",
-        "total",
-        summary.shrinkage_ld_pct,
-        summary.shrinkage_ld_sd_pct,
-        summary.shrinkage_pd_pct,
-        summary.shrinkage_pd_sd_pct
-    );
-    for n in &summary.notes {
-        outln!("  note: {n}");
-    }
-    for (flag, p) in [("csv", &args.csv), ("plot", &args.plot)] {
+    print_summary(&summary);
+    for (flag, p) in [("csv", &args.csv), ("plot", &args.plot), ("overlay", &args.overlay)] {
         if let Some(p) = p {
             outln!("  wrote {} ({flag})", p.display());
         }
@@ -249,75 +230,90 @@ pub fn run(args: ThermalArgs) -> Result<()> {
     Ok(())
 }
 
-fn fidelity_name(f: Fidelity) -> &'static str {
-    match f {
-        Fidelity::Empirical => "empirical",
-        Fidelity::Kinetic => "kinetic",
-    }
-}
-
-#[derive(serde::Serialize)]
-struct FitOutput {
-    debinding: thermal::fit::DebindFit,
-    sintering: thermal::fit::SinterFit,
-    profile_lines: String,
-}
-
-fn run_fit(material: &ThermalMaterial, json: bool) -> Result<()> {
-    let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_message("fitting [debinding] on SPEC §3");
-    let settings = DebindSettings::default();
-    let deb = thermal::fit::fit_debinding(material, &settings, 3000, &mut |e, f| {
-        bar.set_message(format!(
-            "fitting [debinding]: {e} evaluations, objective {f:.4}"
-        ));
-        bar.tick();
-    })?;
-    bar.set_message("fitting [sintering]");
-    let mut fitted = material.clone();
-    fitted.debinding = deb.params.clone();
-    let sin = thermal::fit::fit_sintering(&fitted, &FurnaceProgram::study())?;
-    bar.finish_and_clear();
-    let lines = thermal::fit::render_profile_lines(&deb.params, Some(&sin));
-    if json {
-        return super::print_json(&FitOutput {
-            debinding: deb,
-            sintering: sin,
-            profile_lines: lines,
-        });
-    }
+fn print_summary(s: &thermal::ThermalSummary) {
     outln!(
-        "debinding fit: objective {:.4} after {} evaluations (Σ squared residuals / tolerance)",
-        deb.objective,
-        deb.evaluations
+        "{} in {}{}",
+        s.part,
+        s.program,
+        if s.powder_bed { ", powder bed" } else { "" }
     );
-    outln!(
-        "{:<38} {:>9} {:>9} {:>7}  {:<9} ok",
-        "fact",
-        "SPEC",
-        "model",
-        "tol",
-        "role"
-    );
-    for f in deb.facts.iter().chain(&sin.facts) {
+    outln!("  shrinkage model: {}", s.shrinkage_model);
+    outln!("  strains: {}", s.strain_model);
+    outln!("  mass loss (organic content {:.1} %):", s.organic_content_pct);
+    for st in &s.mass_loss_stages {
         outln!(
-            "{:<38} {:>9.3} {:>9.3} {:>7.3}  {:<9} {}",
-            f.key,
-            f.spec,
-            f.model,
-            f.tolerance,
-            format!("{:?}", f.role).to_lowercase(),
-            if f.ok { "yes" } else { "NO" }
+            "    {:<45} {:6.2} %  (cumulative {:6.2} %)",
+            st.name,
+            st.loss_pct,
+            st.cumulative_pct
         );
     }
-    let c = &deb.defect;
     outln!(
-        "defect threshold: optimised/hollow {:.2} %, optimised/100 % infill {:.2} %, 5 °C/min/hollow {:.2} % → c_crit {:.2} %",
-        c.optimised_hollow_pct,
-        c.optimised_full_pct,
-        c.tga_hollow_pct,
-        c.critical_pct
+        "    peak rate {:.4} %/min at {:.0} °C; rate peaks at {}",
+        s.peak_mass_loss_rate_pct_per_min,
+        s.peak_mass_loss_rate_temp_c,
+        s.mass_loss_rate_peaks_c
+            .iter()
+            .map(|t| format!("{t:.0} °C"))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
-    outln!("\nprofile values (paste into the material profile):\n{lines}");
-    Ok(())
+    let d = &s.defect;
+    outln!(
+        "  defect risk: {} (index {:.2}, volume-weighted; {:.0} % of the material in classes at risk; worst class {:.2} mm at {:.2}, {:.0} °C)",
+        d.level,
+        d.index,
+        d.at_risk_volume_pct,
+        d.limiting_thickness_mm,
+        d.limiting_index,
+        d.at_temp_c
+    );
+    outln!("  linear shrinkage per calibration structure at this part's weight:      LD            PD");
+    for st in &s.shrinkage_stages {
+        outln!(
+            "    {:<38}{} {:6.2} ± {:4.2} %  {:6.2} ± {:4.2} %",
+            st.stage,
+            if st.reached { " " } else { "!" },
+            st.ld_pct,
+            st.ld_sd_pct,
+            st.pd_pct,
+            st.pd_sd_pct
+        );
+    }
+    outln!(
+        "  part shrinkage (box in the layer plane / along PD): LD {:.2} ± {:.2} %, PD {:.2} ± {:.2} %",
+        s.shrinkage_ld_pct,
+        s.shrinkage_ld_sd_pct,
+        s.shrinkage_pd_pct,
+        s.shrinkage_pd_sd_pct
+    );
+    if let Some(l) = &s.local {
+        for dm in &l.dimensions {
+            outln!(
+                "    {:<20} {:8.3} → {:8.3} mm  ({:.2} ± {:.2} %)",
+                dm.name,
+                dm.printed_mm,
+                dm.sintered_mm,
+                dm.shrinkage_pct,
+                dm.sd_pct
+            );
+        }
+        for c in &l.capsules {
+            outln!(
+                "    capsule {} ({:.0}° to PD): axis {:.3} → {:.3} mm ({:.2} ± {:.2} %)",
+                c.index + 1,
+                c.angle_to_pd_deg,
+                c.printed_axis_mm,
+                c.sintered_axis_mm,
+                c.shrinkage_pct,
+                c.sd_pct
+            );
+        }
+    }
+    if let Some(r) = s.residual_distortion_mm {
+        outln!("  distortion no uniform scale removes: {r:.3} mm");
+    }
+    for n in &s.notes {
+        outln!("  note: {n}");
+    }
 }

@@ -13,8 +13,9 @@ pub struct Preset {
     pub fidelity: Fidelity,
     /// Geometry quadrature and mesh.
     pub geometry: Resolution,
-    /// Shrinkage model: the empirical stage table (no kinetics) or the sintering curve.
-    pub thermal: thermal::Fidelity,
+    /// Shrinkage model: auto (the table on the calibrated program, the sintering curve on any
+    /// other) or the sintering curve throughout.
+    pub thermal: thermal::ShrinkageModel,
     /// DEM and packing size (the bridge's preset).
     pub dem: crate::dem::Fidelity,
     /// One sentence on what the preset trades.
@@ -27,21 +28,21 @@ impl Preset {
             Fidelity::Fast => Preset {
                 fidelity: f,
                 geometry: Resolution::Coarse,
-                thermal: thermal::Fidelity::Empirical,
+                thermal: thermal::ShrinkageModel::Auto,
                 dem: crate::dem::Fidelity::Fast,
-                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), empirical shrinkage table (no sintering kinetics), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling)",
+                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), shrinkage model auto (the calibration table on its own program, no sintering kinetics; the master sintering curve on any other), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling)",
             },
             Fidelity::Standard => Preset {
                 fidelity: f,
                 geometry: Resolution::Standard,
-                thermal: thermal::Fidelity::Kinetic,
+                thermal: thermal::ShrinkageModel::Kinetic,
                 dem: crate::dem::Fidelity::Standard,
                 trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20)",
             },
             Fidelity::Paper => Preset {
                 fidelity: f,
                 geometry: Resolution::Fine,
-                thermal: thermal::Fidelity::Kinetic,
+                thermal: thermal::ShrinkageModel::Kinetic,
                 dem: crate::dem::Fidelity::Paper,
                 trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt)",
             },

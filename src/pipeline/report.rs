@@ -3,7 +3,9 @@
 use super::cache::Cached;
 use super::plan::StageId;
 use super::run::Runner;
-use super::stages::{LAYER_PREVIEW, Outputs, REPORT_HTML, ReportResult, THERMAL_SVG};
+use super::stages::{
+    COMPENSATION_SVG, LAYER_PREVIEW, Outputs, REPORT_HTML, ReportResult, THERMAL_SVG,
+};
 use crate::error::Result;
 use crate::report::html::{Block, Page, Section};
 use serde_json::Value;
@@ -131,14 +133,23 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
                 ("program", v.program.clone()),
                 ("part", v.part.clone()),
                 ("powder bed", v.powder_bed.to_string()),
+                ("shrinkage model", v.shrinkage_model.clone()),
+                ("strains", v.local.model.clone()),
                 ("models run", v.models.join("; ")),
                 ("mass loss after partial debinding, %", g("mass_loss_partial_debind_pct", 2)),
                 ("total mass loss, %", g("mass_loss_total_pct", 2)),
                 ("peak mass-loss rate, %/min", g("peak_mass_loss_rate_pct_per_min", 4)),
-                ("defect risk", format!("{} (index {})", g("defect_risk", 0), g("defect_risk_index", 2))),
-                ("linear shrinkage LD, %", format!("{:.2} ± {:.2}", v.shrinkage.ld_pct, v.shrinkage.ld_sd_pct)),
-                ("linear shrinkage PD, %", format!("{:.2} ± {:.2}", v.shrinkage.pd_pct, v.shrinkage.pd_sd_pct)),
+                ("defect risk", format!("{} (index {}, volume-weighted over the wall classes)", g("defect_risk", 0), g("defect_risk_index", 2))),
+                ("linear shrinkage LD (layer-plane box), %", format!("{:.2} ± {:.2}", v.shrinkage.ld_pct, v.shrinkage.ld_sd_pct)),
+                ("linear shrinkage PD (box along the build axis), %", format!("{:.2} ± {:.2}", v.shrinkage.pd_pct, v.shrinkage.pd_sd_pct)),
+                ("distortion no uniform scale removes, mm", v.residual_distortion_mm.map_or("—".into(), |d| format!("{d:.3}"))),
             ]));
+            let rows = v.local.dimensions.iter().map(|d| vec![d.name.clone(), format!("{:.3}", d.printed_mm), format!("{:.3}", d.sintered_mm), format!("{:.2} ± {:.2}", d.shrinkage_pct, d.sd_pct)]).collect();
+            sec = sec.push(Block::Table { header: vec!["dimension (as printed at nominal size)".into(), "printed, mm".into(), "sintered, mm".into(), "shrinkage, %".into()], rows });
+            if !v.local.capsules.is_empty() {
+                let rows = v.local.capsules.iter().map(|c| vec![format!("{}", c.index + 1), format!("{:.1}", c.angle_to_pd_deg), format!("{:.3}", c.printed_axis_mm), format!("{:.3}", c.sintered_axis_mm), format!("{:.2} ± {:.2}", c.shrinkage_pct, c.sd_pct)]).collect();
+                sec = sec.push(Block::Table { header: vec!["capsule".into(), "angle to PD, °".into(), "axis printed, mm".into(), "axis sintered, mm".into(), "shrinkage, %".into()], rows });
+            }
             if let Some(svg) = read_svg(&t.dir, THERMAL_SVG) {
                 sec = sec.push(Block::Figure { svg, caption: "Furnace temperature, mass and shrinkage over the program.".into() });
             }
@@ -146,7 +157,9 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
         }
         if let Some(c) = &out.compensate {
             let r = &c.value.report;
-            sections.push(Section::new("Compensation").push(kv(&[
+            let mut sec = Section::new("Compensation").push(kv(&[
+                ("mode", format!("{} (residual distortion {:.3} mm; affine scaling alone leaves {:.3} mm)", c.value.mode.name(), c.value.residual_distortion_mm, c.value.residual_distortion_affine_mm)),
+                ("pre-distortion rounds (residual after each, mm)", cell(r.pointer("/predistortion/residual_history_mm"), 4)),
                 ("scale in the layer plane (LD)", format!("{:.5}", c.value.scale_ld)),
                 ("scale along PD", format!("{:.5}", c.value.scale_pd)),
                 ("scale bands (±1 SD of shrinkage)", format!("LD {} · PD {}", cell(r.get("scale_ld_band"), 4), cell(r.get("scale_pd_band"), 4))),
@@ -154,7 +167,12 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
                 ("compensated (printed) bbox, mm", cell(r.get("compensated_bbox_mm"), 3)),
                 ("predicted sintered bbox of the compensated print, mm", cell(r.get("predicted_sintered_bbox_mm"), 3)),
                 ("predicted sintered bbox without compensation, mm", cell(r.get("uncompensated_sintered_bbox_mm"), 3)),
-            ])));
+                ("output watertight / folded triangles", format!("{} / {}", cell(r.get("watertight"), 0), cell(r.get("inverted_triangles"), 0))),
+            ]));
+            if let Some(svg) = read_svg(&c.dir, COMPENSATION_SVG) {
+                sec = sec.push(Block::Figure { svg, caption: "Predicted sintered part against the nominal one (grey): top row the compensated print, bottom row the part printed at nominal size; colour = signed deviation from the nominal surface (red outside, blue inside), after a best-fit rigid alignment for the compensated print.".into() });
+            }
+            sections.push(sec);
         }
         if let (Some(sn), Some(p)) = (&out.sinter, &out.pack) {
             let s = &sn.value.sintered;

@@ -153,6 +153,16 @@ pub struct FurnaceSection {
     /// Partial debinding in a powder bed (SPEC §3: about a third more loss; SPEC §5: stronger).
     #[serde(default)]
     pub powder_bed: bool,
+    /// Shrinkage model: "auto" (the calibration table on the program it was measured on, the
+    /// master sintering curve on any other), "empirical" or "kinetic"; default: the fidelity
+    /// preset's (auto for fast, kinetic for standard and paper). Scenes without the key parse
+    /// as before.
+    #[serde(default)]
+    pub shrinkage_model: Option<crate::thermal::ShrinkageModel>,
+    /// How the compensated STL is made: "predistort" (default: the inverse of the predicted
+    /// displacement field, iterated) or "affine" (SPEC §3's two scale factors).
+    #[serde(default)]
+    pub compensation: Option<crate::thermal::compensate::CompensationMode>,
 }
 
 /// The packing simulation.

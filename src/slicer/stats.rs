@@ -9,13 +9,13 @@ use serde::{Deserialize, Serialize};
 /// One class of printed material by wall thickness.
 ///
 /// - hollow regions (contour only): `thickness_mm` = perimeters placed × bead width;
-/// - regions with infill: `thickness_mm` = the slab with the island's mean diffusion distance
-///   to the part's surface, `2·mean distance` measured in 3-D ([`super::wall_measure`]): a
-///   long square prism of side a gives a/3, a long rod of radius R gives 2R/3. (An earlier
+/// - regions with infill: `thickness_mm` = the island's mean local thickness radius in 3-D
+///   ([`super::wall_measure`]: the radius of the largest ball inside the part that contains a
+///   point, averaged over the island): a rod's radius, half a slab's thickness. (An earlier
 ///   `2·A/P` gave a strip its full width, twice the half-width the debinding model had been
 ///   calibrated on, and ignored venting through the top and bottom.) The calibration cuboids
-///   are sliced and measured the same way (`thermal::part::PartGeometry::sliced_cuboid`), so the
-///   calibration and the prediction agree on what "thickness" means.
+///   are sliced and measured the same way (`thermal::calibration_parts`), so the calibration
+///   and the prediction agree on what "thickness" means.
 ///
 /// Infilled islands are grouped in bins of 0.1 mm (the class carries the volume-weighted mean
 /// of its bin); hollow islands by their perimeter count.
@@ -246,7 +246,7 @@ pub fn compute_stats(
                 layer_infilled += 1;
                 let t = isl
                     .slab_thickness_mm
-                    .unwrap_or_else(|| super::toolpath::slab_equivalent_mm(&isl.outline));
+                    .unwrap_or_else(|| super::toolpath::inscribed_radius_mm(&isl.outline));
                 let c = classes.entry(((t / 0.1).floor() as i64, true)).or_default();
                 c.0 += vol;
                 c.1 += vol * t;

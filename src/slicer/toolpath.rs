@@ -98,11 +98,10 @@ pub struct IslandPlan {
     /// The island's outline simplified to [`REGION_OUTLINE_TOLERANCE_MM`]: where this region
     /// lies, for the thermal stage's strain field (written into the G-code as a region comment).
     pub outline: Island,
-    /// Thickness of the slab (vented at one face) with the same mean diffusion distance as the
-    /// island, mm: the wall measure of infilled regions, measured in 3-D on the part by the slice
-    /// job ([`super::wall_measure`]). `None` until then, and always for hollow islands, whose
+    /// Wall of an infilled island, mm: its mean local thickness radius in 3-D, measured on the
+    /// part by the slice job ([`super::wall_measure`]). `None` until then, and always for hollow islands, whose
     /// wall is their perimeters' width (toolpaths planned from layers alone fall back on the
-    /// in-plane [`slab_equivalent_mm`] of the outline in the statistics).
+    /// in-plane [`inscribed_radius_mm`] of the outline in the statistics).
     pub slab_thickness_mm: Option<f64>,
 }
 
@@ -110,46 +109,25 @@ pub struct IslandPlan {
 /// of the 0.5 mm strain-field cell, far below the shrinkage displacements it places (~0.1 mm
 /// differences between regions).
 pub const REGION_OUTLINE_TOLERANCE_MM: f64 = 0.05;
-/// Sample spacing of [`slab_equivalent_mm`], mm (at most [`SLAB_SAMPLES_MAX`] samples).
-pub const SLAB_SAMPLE_SPACING_MM: f64 = 0.05;
-/// Largest number of samples per island in [`slab_equivalent_mm`].
-pub const SLAB_SAMPLES_MAX: f64 = 40_000.0;
+/// Accuracy of [`inscribed_radius_mm`], mm.
+pub const INSCRIBED_RADIUS_TOLERANCE_MM: f64 = 0.002;
 
-/// The slab equivalent to an island for diffusion to its sides: `L = 2·mean distance to the
-/// nearest side` (in a slab of thickness L vented at one face the distance is uniform on
-/// [0, L]). A strip of width W gives W/2 (its half-width), a square of side a gives a/3, a disc
-/// of radius R gives 2R/3 (more of a disc lies near its rim than a slab's near its face).
-/// Additive over the area, so a junction of two strips weighs what its area weighs, unlike the
-/// inscribed radius (set by the thickest point) or `2·A/P` (a strip's full width). Midpoint
-/// samples on a square grid; 0 for an empty island.
-pub fn slab_equivalent_mm(isl: &Island) -> f64 {
-    let area = isl.area_mm2();
-    if !(area > 0.0) || isl.contour.len() < 3 {
-        return 0.0;
-    }
-    let h = SLAB_SAMPLE_SPACING_MM.max((area / SLAB_SAMPLES_MAX).sqrt());
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &isl.contour {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
+/// Radius of the largest disc inside `isl` (the largest inset that leaves anything), by
+/// bisection on the inset distance; an island of area A holds no disc larger than √(A/π). The
+/// in-plane stand-in for the 3-D local thickness where toolpaths were planned without a mesh.
+pub fn inscribed_radius_mm(isl: &Island) -> f64 {
+    let one = std::slice::from_ref(isl);
+    let mut lo = 0.0;
+    let mut hi = (isl.area_mm2().max(0.0) / std::f64::consts::PI).sqrt() * 1.001;
+    while hi - lo > INSCRIBED_RADIUS_TOLERANCE_MM {
+        let mid = 0.5 * (lo + hi);
+        if offset(one, -mid).is_empty() {
+            hi = mid;
+        } else {
+            lo = mid;
         }
     }
-    let (nx, ny) = (
-        ((hi[0] - lo[0]) / h).ceil() as usize,
-        ((hi[1] - lo[1]) / h).ceil() as usize,
-    );
-    let (mut sum, mut n) = (0.0, 0usize);
-    for i in 0..nx {
-        for j in 0..ny {
-            let p = [lo[0] + (i as f64 + 0.5) * h, lo[1] + (j as f64 + 0.5) * h];
-            if isl.contains(p) {
-                sum += isl.boundary_distance(p);
-                n += 1;
-            }
-        }
-    }
-    if n == 0 { 0.0 } else { 2.0 * sum / n as f64 }
+    0.5 * (lo + hi)
 }
 
 /// `isl` simplified to [`REGION_OUTLINE_TOLERANCE_MM`]; loops too small to survive keep their

@@ -4,7 +4,7 @@
 use super::ThermalRun;
 use super::material::ThermalMaterial;
 use super::program::{FurnaceProgram, KELVIN_OFFSET};
-use super::sintering::{Fidelity, STAGE_PRESINTER};
+use super::sintering::{STAGE_PRESINTER, ShrinkageModel};
 use crate::error::{Error, Result};
 use plotters::prelude::*;
 use serde::Serialize;
@@ -18,8 +18,8 @@ pub struct CurvePoint {
     pub temp_c: f64,
     pub mass_loss_pct: f64,
     pub mass_loss_rate_pct_per_min: f64,
-    /// Linear shrinkage, %: kinetic fidelity at the furnace temperature (heating shows thermal
-    /// expansion); empirical fidelity as steps at the end of the stage in which the program
+    /// Linear shrinkage, %: kinetic model at the furnace temperature (heating shows thermal
+    /// expansion); empirical model as steps at the end of the stage in which the program
     /// first reaches each plateau of the table (cold values).
     pub shrinkage_ld_pct: f64,
     pub shrinkage_pd_pct: f64,
@@ -36,9 +36,9 @@ pub fn history(
         .as_ref()
         .ok_or_else(|| Error::Internal("curves need the mass-loss curve".into()))?;
     let s = &run.shrinkage;
-    let steps = match run.fidelity {
-        Fidelity::Kinetic => None,
-        Fidelity::Empirical => {
+    let steps = match run.shrinkage.model {
+        ShrinkageModel::Kinetic => None,
+        _ => {
             let tl = program.timeline();
             // The table's stage values are drawn from the end of the stage's hot part (the last
             // piece of the stage still at its reference temperature), where the shrinkage has

@@ -1,14 +1,78 @@
 //! The printed part as the furnace sees it, from the slicer's measurements.
 //!
 //! The slicer reports the printed material's wall classes with the same meaning the debinding
-//! model uses (hollow walls: perimeters × bead width; infilled regions: half the local solid
-//! section, 2·A/P of the island), its infill density and its solid fraction. This is the one
+//! model uses (hollow walls: perimeters × bead width; infilled regions: the slab with the
+//! island's mean 3-D distance to the surface, `slicer::wall_measure`), its infill density and
+//! its solid fraction, and where each structure lies (`slicer::regions`). This is the one
 //! place that maps one onto the other.
 
 use super::part::{PartGeometry, WallClass};
 use crate::error::{Error, Result};
+use crate::geometry::{Mesh, Vec3};
 use crate::slicer::stats::ThermalInput;
+use crate::slicer::{PrintRegions, SliceSettings};
 use std::path::Path;
+
+/// How a part is printed: the slicer settings and the print direction in the part's frame.
+#[derive(Clone, Debug)]
+pub struct Printer {
+    pub settings: SliceSettings,
+    pub pd: Vec3,
+}
+
+/// A part as printed: what the furnace sees (walls) and where each structure lies (regions).
+#[derive(Clone, Debug)]
+pub struct Print {
+    pub part: PartGeometry,
+    pub regions: PrintRegions,
+}
+
+/// Wall classes of one kind whose thicknesses lie within this ratio of the thinnest of their
+/// group are merged (volume-weighted mean thickness): each class is one stiff integration, and
+/// the slicer's 0.1 mm bins are finer than the debinding model resolves (docs/thermal.md: the
+/// loss moves by < 0.01 % between merged and unmerged classes of the tetrahedron).
+pub const CLASS_MERGE_RATIO: f64 = 1.15;
+
+/// Merges neighbouring wall classes (same kind, thicknesses within [`CLASS_MERGE_RATIO`]).
+pub fn merge_classes(mut walls: Vec<WallClass>) -> Vec<WallClass> {
+    walls.sort_by(|a, b| {
+        (a.infilled, a.thickness_mm)
+            .partial_cmp(&(b.infilled, b.thickness_mm))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut out: Vec<(f64, WallClass)> = Vec::new(); // (group's thinnest, merged class)
+    for w in walls {
+        match out.last_mut() {
+            Some((lo, g)) if g.infilled == w.infilled && w.thickness_mm <= *lo * CLASS_MERGE_RATIO => {
+                let v = g.volume_fraction + w.volume_fraction;
+                g.thickness_mm =
+                    (g.thickness_mm * g.volume_fraction + w.thickness_mm * w.volume_fraction) / v;
+                g.volume_fraction = v;
+            }
+            _ => out.push((w.thickness_mm, w)),
+        }
+    }
+    out.into_iter().map(|(_, w)| w).collect()
+}
+
+impl Printer {
+    /// Slices `mesh` (part frame): rotated so that PD is +z, placed on the bed, sliced.
+    pub fn print(&self, mesh: &Mesh, label: &str) -> Result<Print> {
+        let u = Vec3::from(crate::geometry::shape::unit_pd([self.pd.x, self.pd.y, self.pd.z])?);
+        let rot = if (u - Vec3::z()).norm() < 1e-12 {
+            nalgebra::Matrix3::identity()
+        } else {
+            crate::geometry::shape::rotation_taking_to_z(u)
+        };
+        let printed = mesh.mapped(|p| rot * p, false);
+        let solid = crate::slicer::validate_mesh(&printed)?;
+        let job = crate::slicer::slice_solid_job(solid, &self.settings)?;
+        Ok(Print {
+            part: PartGeometry::from_slice(&ThermalInput::from(&job.stats), label)?,
+            regions: PrintRegions::from_toolpaths(&job.toolpaths, self.settings.infill_density),
+        })
+    }
+}
 
 impl PartGeometry {
     /// From what the slicer measured on the print. `label` names the part in reports.
@@ -21,16 +85,18 @@ impl PartGeometry {
                 "slice a part that prints at least one bead",
             ));
         }
-        let walls = input
-            .wall_classes
-            .iter()
-            .filter(|w| w.volume_fraction > 0.0)
-            .map(|w| WallClass {
-                thickness_mm: w.thickness_mm,
-                volume_fraction: w.volume_fraction / total,
-                infilled: w.infilled,
-            })
-            .collect();
+        let walls = merge_classes(
+            input
+                .wall_classes
+                .iter()
+                .filter(|w| w.volume_fraction > 0.0)
+                .map(|w| WallClass {
+                    thickness_mm: w.thickness_mm,
+                    volume_fraction: w.volume_fraction / total,
+                    infilled: w.infilled,
+                })
+                .collect(),
+        );
         let part = PartGeometry {
             label: format!(
                 "{label} ({:.0} % infill, as sliced)",
@@ -54,16 +120,11 @@ impl PartGeometry {
         settings: &crate::slicer::SliceSettings,
         label: &str,
     ) -> Result<PartGeometry> {
-        let u = crate::geometry::Vec3::from(crate::geometry::shape::unit_pd([pd.x, pd.y, pd.z])?);
-        let rot = if (u - crate::geometry::Vec3::z()).norm() < 1e-12 {
-            nalgebra::Matrix3::identity()
-        } else {
-            crate::geometry::shape::rotation_taking_to_z(u)
+        let printer = Printer {
+            settings: settings.clone(),
+            pd,
         };
-        let printed = mesh.mapped(|p| rot * p, false);
-        let solid = crate::slicer::validate_mesh(&printed)?;
-        let job = crate::slicer::slice_solid_job(solid, settings)?;
-        PartGeometry::from_slice(&ThermalInput::from(&job.stats), label)
+        Ok(printer.print(mesh, label)?.part)
     }
 
     /// From an aggfab G-code file (its footer carries the slicer's measurements).

@@ -12,6 +12,10 @@ pub const STUDY_BEAD_WIDTH_MM: f64 = 0.6;
 /// Calibration cuboids, mm (SPEC §3): 15 × 3.54 × 3.54.
 pub const CUBOID_LENGTH_MM: f64 = 15.0;
 pub const CUBOID_SECTION_MM: f64 = 3.54;
+/// The 100 % infill cuboid's wall away from its ends by the slicer's measure, mm: the mean
+/// local thickness radius of a 3.54 mm square section (a/2 inside the inscribed circle, less in
+/// the corners; measured, `tests/it/slicer_study.rs`).
+pub const FULL_CUBOID_WALL_MM: f64 = 1.63;
 /// The TGA specimen: 2 mm pieces of 1.75 mm filament (SPEC §3).
 pub const FILAMENT_DIAMETER_MM: f64 = 1.75;
 pub const FILAMENT_PIECE_LENGTH_MM: f64 = 2.0;
@@ -57,56 +61,17 @@ pub enum CuboidPose {
 }
 
 impl PartGeometry {
-    /// SPEC §3's calibration cuboid, 15 × 3.54 × 3.54 mm, 0.6 mm bead, with 0 % (hollow, one
-    /// contour) or 100 % infill. The wall model does not depend on the pose (the pose is in the
-    /// label): both hollow poses have the same 0.6 mm wall.
+    /// SPEC §3's calibration cuboid, 15 × 3.54 × 3.54 mm, with 0 % (hollow, one contour) or
+    /// 100 % infill, in its pose, sliced and measured by the slicer with the study's process
+    /// ([`super::calibration_parts`]): the same wall measure as every predicted part.
     pub fn calibration_cuboid(full_infill: bool, pose: CuboidPose) -> PartGeometry {
-        let s = CUBOID_SECTION_MM;
-        let l = CUBOID_LENGTH_MM;
-        let w = STUDY_BEAD_WIDTH_MM;
-        let envelope = s * s * l;
-        let surface = 4.0 * s * l + 2.0 * s * s;
-        let (label, infill, walls, solid) = if full_infill {
-            (
-                "calibration cuboid, 100 % infill",
-                1.0,
-                WallClass {
-                    thickness_mm: s / 2.0,
-                    volume_fraction: 1.0,
-                    infilled: true,
-                },
-                1.0,
-            )
-        } else {
-            let inner = s - 2.0 * w;
-            (
-                "calibration cuboid, 0 % infill (contour only)",
-                0.0,
-                WallClass {
-                    thickness_mm: w,
-                    volume_fraction: 1.0,
-                    infilled: false,
-                },
-                (s * s - inner * inner) / (s * s),
-            )
-        };
-        let pose_txt = match pose {
-            CuboidPose::Recumbent => "recumbent",
-            CuboidPose::Upright => "upright",
-        };
-        PartGeometry {
-            label: format!("{label}, {pose_txt}"),
-            infill_fraction: infill,
-            solid_fraction: Some(solid),
-            walls: vec![walls],
-            volume_mm3: Some(envelope * solid),
-            surface_mm2: Some(surface),
-        }
+        super::calibration_parts::cuboid(full_infill, pose)
     }
 
     /// A part given by its infill fraction and one wall thickness (command-line input).
     /// Without `wall_mm`: a hollow part (infill 0) has one 0.6 mm contour; an infilled part the
-    /// calibration cuboid's half section, 1.77 mm.
+    /// 100 % calibration cuboid's middle layers as the slicer measures them, 1.63 mm
+    /// (`slicer::wall_measure`: the square section's mean local thickness radius).
     pub fn from_infill_and_wall(
         infill_fraction: f64,
         wall_mm: Option<f64>,
@@ -121,7 +86,7 @@ impl PartGeometry {
         let infilled = infill_fraction > 0.0;
         let thickness = match wall_mm {
             Some(t) => t,
-            None if infilled => CUBOID_SECTION_MM / 2.0,
+            None if infilled => FULL_CUBOID_WALL_MM,
             None => STUDY_BEAD_WIDTH_MM,
         };
         let p = PartGeometry {
@@ -129,7 +94,7 @@ impl PartGeometry {
                 "{:.0} % infill, {thickness} mm {}",
                 infill_fraction * 100.0,
                 if infilled {
-                    "half section"
+                    "wall"
                 } else {
                     "hollow wall"
                 }
@@ -148,7 +113,9 @@ impl PartGeometry {
         Ok(p)
     }
 
-    /// The TGA specimen: a solid filament piece; binder leaves across its radius.
+    /// The TGA specimen: a solid 2 mm piece of 1.75 mm filament; its wall is the slab with its
+    /// mean distance to the surface ([`super::calibration_parts::cylinder_slab_mm`]), the
+    /// measure the slicer takes on printed parts.
     pub fn filament_piece() -> PartGeometry {
         let r = FILAMENT_DIAMETER_MM / 2.0;
         let l = FILAMENT_PIECE_LENGTH_MM;
@@ -157,7 +124,7 @@ impl PartGeometry {
             infill_fraction: 1.0,
             solid_fraction: Some(1.0),
             walls: vec![WallClass {
-                thickness_mm: r,
+                thickness_mm: super::calibration_parts::cylinder_slab_mm(r, l),
                 volume_fraction: 1.0,
                 infilled: true,
             }],
@@ -166,35 +133,11 @@ impl PartGeometry {
         }
     }
 
-    /// The study's printed tetrahedron (SPEC §1–2), approximated by hand until the slicer's
-    /// distribution is available: the three rising 3 mm rods printed hollow (one 0.6 mm
-    /// contour, a ring of π(1.5² − 0.9²) = 4.52 mm²), the three horizontal rods with two
-    /// contours and the 50 % grid (≈ 90 % solid, 6.36 mm²; binder leaves across half the 3 mm
-    /// section). Equal rod lengths make the material shares 4.52 : 6.36.
+    /// The study's printed tetrahedron (SPEC §1–2) at 50 % infill, sliced with the study
+    /// process ([`super::calibration_parts::study_tetrahedron`]): the rising rods hollow, the
+    /// base ring infilled.
     pub fn study_tetrahedron() -> PartGeometry {
-        let ring = std::f64::consts::PI * (1.5f64.powi(2) - 0.9f64.powi(2));
-        let full = std::f64::consts::PI * 1.5f64.powi(2);
-        let horizontal = 0.9 * full;
-        let hollow_share = ring / (ring + horizontal);
-        PartGeometry {
-            label: "study tetrahedron (3 mm rods, 20 mm edge), hand-estimated walls".into(),
-            infill_fraction: 0.5,
-            solid_fraction: Some((ring + horizontal) / (2.0 * full)),
-            walls: vec![
-                WallClass {
-                    thickness_mm: STUDY_BEAD_WIDTH_MM,
-                    volume_fraction: hollow_share,
-                    infilled: false,
-                },
-                WallClass {
-                    thickness_mm: 1.5,
-                    volume_fraction: 1.0 - hollow_share,
-                    infilled: true,
-                },
-            ],
-            volume_mm3: None,
-            surface_mm2: None,
-        }
+        super::calibration_parts::study_tetrahedron().print.part.clone()
     }
 
     /// Weight of the fully infilled calibration in the shrinkage interpolation, 0..1: the
@@ -283,18 +226,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn cuboids_follow_spec_dimensions() {
+    fn sliced_cuboids_have_the_slicer_s_walls() {
+        // Hollow: one 0.6 mm contour, every layer. 100 %: the square section's local thickness
+        // in the middle (src/slicer/wall_measure.rs), thinner end layers.
         let h = PartGeometry::calibration_cuboid(false, CuboidPose::Upright);
-        assert_eq!(h.walls[0].thickness_mm, 0.6);
+        assert_eq!(h.walls.len(), 1);
+        assert!((h.walls[0].thickness_mm - 0.6).abs() < 1e-9);
         assert_eq!(h.infill_weight(), 0.0);
-        // (3.54² − 2.34²)/3.54² = 0.5631
-        assert!((h.solid_fraction.unwrap() - 0.5631).abs() < 1e-4);
-        let f = PartGeometry::calibration_cuboid(true, CuboidPose::Recumbent);
-        assert!((f.walls[0].thickness_mm - 1.77).abs() < 1e-12);
-        assert_eq!(f.infill_weight(), 1.0);
+        for pose in [CuboidPose::Upright, CuboidPose::Recumbent] {
+            let f = PartGeometry::calibration_cuboid(true, pose);
+            assert_eq!(f.infill_weight(), 1.0);
+            let mean: f64 = f.walls.iter().map(|w| w.thickness_mm * w.volume_fraction).sum();
+            assert!(mean > 0.8 * FULL_CUBOID_WALL_MM && mean < 1.02 * FULL_CUBOID_WALL_MM, "{pose:?}: {mean}");
+            f.validate("f").unwrap();
+        }
         h.validate("h").unwrap();
-        f.validate("f").unwrap();
-        PartGeometry::study_tetrahedron().validate("t").unwrap();
         PartGeometry::filament_piece().validate("p").unwrap();
     }
 
@@ -306,7 +252,7 @@ mod tests {
         assert!(PartGeometry::from_infill_and_wall(0.5, Some(-1.0)).is_err());
         let p = PartGeometry::from_infill_and_wall(0.5, None).unwrap();
         assert_eq!(p.infill_weight(), 0.5);
-        assert!((p.walls[0].thickness_mm - 1.77).abs() < 1e-12);
+        assert_eq!(p.walls[0].thickness_mm, FULL_CUBOID_WALL_MM);
         let p = PartGeometry::from_infill_and_wall(0.0, Some(0.1)).unwrap();
         assert_eq!(p.walls[0].thickness_mm, 0.1);
     }

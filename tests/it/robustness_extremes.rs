@@ -24,7 +24,7 @@ use aggfab::slicer::{
     self, Overrides, SliceSettings, bead_area_mm2, slice_solid_job, validate_mesh,
 };
 use aggfab::thermal::debinding::{DebindSettings, DebindingResult, debind};
-use aggfab::thermal::sintering::{self, Fidelity};
+use aggfab::thermal::sintering::{self, ShrinkageModel};
 use aggfab::thermal::{FurnaceProgram, PartGeometry, ThermalMaterial};
 
 // ------------------------------------------------------------------------------------------
@@ -261,8 +261,9 @@ fn ramps_of_0_1_and_100_c_per_min() {
     assert!(slow.stats.accepted < 50_000 && fast.stats.accepted < 50_000);
 }
 
-/// Sintering ramps of 0.1 and 100 °C/min to 1600 °C at the kinetic fidelity: finite, never
-/// beyond full density, the slower program densifies more; the empirical fidelity is finite.
+/// Sintering ramps of 0.1 and 100 °C/min to 1600 °C with the kinetic model: finite, never
+/// beyond full density, the slower program densifies more; the empirical table, measured on
+/// another program, is refused with an input error, and the default (auto) runs the kinetic model.
 #[test]
 fn sintering_ramps_of_0_1_and_100_c_per_min() {
     let m = ThermalMaterial::study();
@@ -275,13 +276,16 @@ fn sintering_ramps_of_0_1_and_100_c_per_min() {
         };
         let d = debind(&m, &p, &part, false, &s).unwrap();
         check_debinding(&d, &format!("{rate} °C/min to 1600 °C"));
-        let k = sintering::predict(&m, &p, &part, Fidelity::Kinetic, Some(&d)).unwrap();
-        let e = sintering::predict(&m, &p, &part, Fidelity::Empirical, None).unwrap();
+        let k = sintering::predict(&m, &p, &part, ShrinkageModel::Kinetic, Some(&d)).unwrap();
+        let e = sintering::predict(&m, &p, &part, ShrinkageModel::Empirical, None).unwrap_err();
+        assert!(matches!(e, aggfab::Error::Input { .. }), "{e}");
+        let a = sintering::predict(&m, &p, &part, ShrinkageModel::Auto, Some(&d)).unwrap();
+        assert_eq!(a.model, ShrinkageModel::Kinetic);
         for v in [
             k.ld.total_pct,
             k.pd.total_pct,
-            e.ld.total_pct,
-            e.pd.total_pct,
+            a.ld.total_pct,
+            a.pd.total_pct,
         ] {
             assert!(v.is_finite(), "{rate} °C/min: {v}");
         }

@@ -136,7 +136,7 @@ fn corpus_cases_fail_cleanly() {
                 &[
                     "compensate",
                     "nonexistent.stl",
-                    "--fidelity",
+                    "--shrinkage-model",
                     "kinetic",
                     "--program",
                     path.to_str().unwrap(),
@@ -201,7 +201,20 @@ fn compensate_cli_round_trip_default_name_and_no_overwrite() {
         dir.path(),
     );
     assert_eq!(code, 0, "{err}");
-    let (code, out, err) = aggfab(&["compensate", "tetra.stl", "--json"], dir.path());
+    // Affine mode (fast numerics: 1.5 mm strain-field cells): the print is the nominal part
+    // scaled by the two factors.
+    let (code, out, err) = aggfab(
+        &[
+            "compensate",
+            "tetra.stl",
+            "--mode",
+            "affine",
+            "--fidelity",
+            "fast",
+            "--json",
+        ],
+        dir.path(),
+    );
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     for key in [
@@ -209,9 +222,28 @@ fn compensate_cli_round_trip_default_name_and_no_overwrite() {
         "scale_pd",
         "predicted_sintered_bbox_mm",
         "nominal_bbox_mm",
+        "shrinkage_model",
+        "residual_distortion_mm",
+        "mode",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
+    assert_eq!(v["mode"], "affine");
+    assert!(
+        v["shrinkage_model"]
+            .as_str()
+            .unwrap()
+            .starts_with("empirical (auto)"),
+        "{}",
+        v["shrinkage_model"]
+    );
+    // The local strains differ between the hollow rods and the infilled ring: a uniform scale
+    // leaves a residual (docs/thermal.md: ~0.05 mm on this part), and it is reported.
+    let residual_affine = v["residual_distortion_mm"].as_f64().unwrap();
+    assert!(
+        residual_affine > 0.01 && residual_affine < 0.5,
+        "{residual_affine}"
+    );
     let out_path = dir.path().join("tetra-compensated.stl");
     assert!(out_path.exists());
     // Re-measure the written file: its bbox is the nominal one scaled by the factors.
@@ -232,9 +264,12 @@ fn compensate_cli_round_trip_default_name_and_no_overwrite() {
     let got = [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z];
     for (k, f) in [sl, sl, sp].into_iter().enumerate() {
         assert!((got[k] / (nominal[k] * f) - 1.0).abs() < 1e-5, "axis {k}");
+        // The affine print, re-sliced and solved on its own, sinters to the nominal box up to
+        // its residual distortion (an extent moves by at most twice the largest surface
+        // deviation; measured: 0.023 mm on PD against a residual of ~0.05 mm).
         let pred = v["predicted_sintered_bbox_mm"][k].as_f64().unwrap();
         assert!(
-            (pred / nominal[k] - 1.0).abs() < 1e-3,
+            (pred - nominal[k]).abs() <= 2.0 * residual_affine,
             "axis {k}: {pred} vs {}",
             nominal[k]
         );

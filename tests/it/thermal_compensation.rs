@@ -8,7 +8,7 @@ use aggfab::thermal::ThermalMaterial;
 use aggfab::thermal::compensate::{compensate, sintered};
 use aggfab::thermal::part::PartGeometry;
 use aggfab::thermal::program::FurnaceProgram;
-use aggfab::thermal::sintering::{self, Fidelity};
+use aggfab::thermal::sintering::{self, ShrinkageModel};
 
 /// A 10 × 20 × 30 mm box as 12 outward triangles, offset from the origin.
 fn cuboid() -> Mesh {
@@ -28,13 +28,13 @@ fn round_trip_through_stl_within_0_1_percent() {
     for (part, fid) in [
         (
             PartGeometry::from_infill_and_wall(0.0, None).unwrap(),
-            Fidelity::Empirical,
+            ShrinkageModel::Empirical,
         ),
         (
             PartGeometry::from_infill_and_wall(1.0, None).unwrap(),
-            Fidelity::Empirical,
+            ShrinkageModel::Empirical,
         ),
-        (PartGeometry::study_tetrahedron(), Fidelity::Empirical),
+        (PartGeometry::study_tetrahedron(), ShrinkageModel::Empirical),
     ] {
         let s = sintering::predict(&m, &p, &part, fid, None).unwrap();
         for pd in [
@@ -93,7 +93,7 @@ fn factors_follow_the_anisotropy() {
     let hollow = PartGeometry::from_infill_and_wall(0.0, None).unwrap();
     let full = PartGeometry::from_infill_and_wall(1.0, None).unwrap();
     let f = |part: &PartGeometry| {
-        let s = sintering::predict(&m, &p, part, Fidelity::Empirical, None).unwrap();
+        let s = sintering::predict(&m, &p, part, ShrinkageModel::Empirical, None).unwrap();
         compensate(&cuboid(), &s, Vec3::z()).unwrap().1
     };
     let (h, s) = (f(&hollow), f(&full));

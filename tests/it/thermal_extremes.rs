@@ -8,7 +8,7 @@ use aggfab::thermal::ThermalMaterial;
 use aggfab::thermal::debinding::{DebindSettings, DebindingResult, debind};
 use aggfab::thermal::part::{CuboidPose, PartGeometry};
 use aggfab::thermal::program::FurnaceProgram;
-use aggfab::thermal::sintering::{self, Fidelity};
+use aggfab::thermal::sintering::{self, ShrinkageModel};
 use aggfab::thermal::stiff::Tolerances;
 
 /// Round-off allowance on "between 0 and the organic content", % (the integrator's tolerance
@@ -73,7 +73,7 @@ fn walls_from_0_1_mm_to_a_50_mm_block_in_the_study_program() {
                 part.label
             );
         }
-        let sh = sintering::predict(&m, &p, part, Fidelity::Kinetic, Some(&r)).unwrap();
+        let sh = sintering::predict(&m, &p, part, ShrinkageModel::Kinetic, Some(&r)).unwrap();
         for v in [sh.ld.total_pct, sh.pd.total_pct, sh.ld.sd_pct, sh.pd.sd_pct] {
             assert!(v.is_finite());
         }
@@ -145,13 +145,25 @@ fn a_program_below_the_decomposition_range_loses_almost_nothing() {
         check_invariants(&r, "120 °C");
         assert!(r.mass_loss_total_pct < 0.02, "{}", r.mass_loss_total_pct);
         assert_eq!(r.defect.level, "low");
-        let sh = sintering::predict(&m, &p, &part, Fidelity::Kinetic, Some(&r)).unwrap();
+        let sh = sintering::predict(&m, &p, &part, ShrinkageModel::Kinetic, Some(&r)).unwrap();
         // No sintering at 120 °C: only the debinding strain of what little left.
         assert!(sh.densification_progress.unwrap() < 1e-6);
         assert!(sh.ld.total_pct.abs() < 0.01 && sh.pd.total_pct.abs() < 0.01);
-        let e = sintering::predict(&m, &p, &part, Fidelity::Empirical, None).unwrap();
-        assert_eq!(e.ld.total_pct, 0.0);
-        assert!(e.notes.iter().any(|n| n.contains("below")), "{:?}", e.notes);
+        // The table was not measured on this program: asking for it is an error naming the
+        // program and the fix; the default (auto) runs the kinetic model and says the
+        // sintering stage is not reached (SPEC §3: never applied or dropped silently).
+        let e = sintering::predict(&m, &p, &part, ShrinkageModel::Empirical, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&p.origin) && e.contains("kinetic"), "{e}");
+        let a = sintering::predict(&m, &p, &part, ShrinkageModel::Auto, Some(&r)).unwrap();
+        assert_eq!(a.model, ShrinkageModel::Kinetic);
+        assert_eq!(a.calibration.regime, sintering::Regime::NotSintered);
+        assert!(
+            a.notes.iter().any(|n| n.contains("sintering not reached")),
+            "{:?}",
+            a.notes
+        );
     }
 }
 
@@ -195,7 +207,7 @@ fn slower_programs_densify_more_in_the_kinetic_model() {
         let p = ramp_program(rate, 1600.0);
         let d = debind(&m, &p, &part, false, &s).unwrap();
         check_invariants(&d, "ramp to 1600");
-        sintering::predict(&m, &p, &part, Fidelity::Kinetic, Some(&d)).unwrap()
+        sintering::predict(&m, &p, &part, ShrinkageModel::Kinetic, Some(&d)).unwrap()
     };
     let (slow, fast) = (shrink(1.0), shrink(50.0));
     assert!(

@@ -5,13 +5,13 @@
 use aggfab::thermal::debinding::DebindSettings;
 use aggfab::thermal::part::{CuboidPose, PartGeometry};
 use aggfab::thermal::program::FurnaceProgram;
-use aggfab::thermal::{self, Fidelity, Request, ThermalMaterial};
+use aggfab::thermal::{self, ShrinkageModel, Request, ThermalMaterial};
 
 fn request<'a>(
     m: &'a ThermalMaterial,
     p: &'a FurnaceProgram,
     part: &'a PartGeometry,
-    fidelity: Fidelity,
+    model: ShrinkageModel,
     mass_loss: bool,
 ) -> Request<'a> {
     Request {
@@ -19,7 +19,7 @@ fn request<'a>(
         program: p,
         part,
         powder_bed: false,
-        fidelity,
+        shrinkage_model: model,
         mass_loss,
         settings: DebindSettings::default(),
     }
@@ -31,18 +31,18 @@ fn empirical_shrinkage_runs_no_kinetics() {
     let p = FurnaceProgram::study();
     let part = PartGeometry::study_tetrahedron();
     // Compensation asks for shrinkage only: nothing kinetic runs.
-    let run = thermal::simulate(&request(&m, &p, &part, Fidelity::Empirical, false)).unwrap();
+    let run = thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Empirical, false)).unwrap();
     assert!(run.debinding.is_none());
     assert_eq!(run.work.debinding_steps, 0);
     assert_eq!(run.work.sintering_kinetic_evaluations, 0);
     assert_eq!(run.work.models, ["shrinkage: empirical stage table"]);
     assert!(run.shrinkage.curve.is_none());
     // With the mass loss asked for, debinding runs but still no sintering kinetics.
-    let run = thermal::simulate(&request(&m, &p, &part, Fidelity::Empirical, true)).unwrap();
+    let run = thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Empirical, true)).unwrap();
     assert!(run.work.debinding_steps > 0);
     assert_eq!(run.work.sintering_kinetic_evaluations, 0);
     // The kinetic fidelity does both.
-    let run = thermal::simulate(&request(&m, &p, &part, Fidelity::Kinetic, false)).unwrap();
+    let run = thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Kinetic, false)).unwrap();
     assert!(run.work.debinding_steps > 0 && run.work.sintering_kinetic_evaluations > 0);
     assert!(run.debinding.is_none(), "not asked for, not returned");
 }
@@ -58,8 +58,8 @@ fn kinetic_matches_the_table_on_the_reference_program() {
         PartGeometry::calibration_cuboid(true, CuboidPose::Upright),
         PartGeometry::study_tetrahedron(),
     ] {
-        let e = thermal::simulate(&request(&m, &p, &part, Fidelity::Empirical, false)).unwrap();
-        let k = thermal::simulate(&request(&m, &p, &part, Fidelity::Kinetic, false)).unwrap();
+        let e = thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Empirical, false)).unwrap();
+        let k = thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Kinetic, false)).unwrap();
         let (e, k) = (e.shrinkage, k.shrinkage);
         assert!(
             (e.ld.total_pct - k.ld.total_pct).abs() < 0.05,
@@ -97,14 +97,14 @@ fn with_sintering(dwell_min: f64, peak_c: f64) -> FurnaceProgram {
 fn program_changes_move_the_kinetic_prediction_only() {
     let m = ThermalMaterial::study();
     let part = PartGeometry::calibration_cuboid(false, CuboidPose::Upright);
-    let shrink = |p: &FurnaceProgram, f: Fidelity| {
+    let shrink = |p: &FurnaceProgram, f: ShrinkageModel| {
         thermal::simulate(&request(&m, p, &part, f, false))
             .unwrap()
             .shrinkage
     };
-    let base = shrink(&FurnaceProgram::study(), Fidelity::Kinetic);
-    let longer = shrink(&with_sintering(180.0, 1600.0), Fidelity::Kinetic);
-    let cooler = shrink(&with_sintering(60.0, 1500.0), Fidelity::Kinetic);
+    let base = shrink(&FurnaceProgram::study(), ShrinkageModel::Kinetic);
+    let longer = shrink(&with_sintering(180.0, 1600.0), ShrinkageModel::Kinetic);
+    let cooler = shrink(&with_sintering(60.0, 1500.0), ShrinkageModel::Kinetic);
     assert!(
         longer.ld.total_pct > base.ld.total_pct + 0.2,
         "{} vs {}",
@@ -122,13 +122,16 @@ fn program_changes_move_the_kinetic_prediction_only() {
         (1.0 - s.pd.total_pct / 100.0).ln() / (1.0 - s.ld.total_pct / 100.0).ln()
     };
     assert!((ratio(&longer) - ratio(&base)).abs() < 0.05);
-    let e_base = shrink(&FurnaceProgram::study(), Fidelity::Empirical);
-    let e_longer = shrink(&with_sintering(180.0, 1600.0), Fidelity::Empirical);
-    assert_eq!(e_base.ld.total_pct, e_longer.ld.total_pct);
-    let e_cooler = shrink(&with_sintering(60.0, 1500.0), Fidelity::Empirical);
-    assert!(
-        e_cooler.notes.iter().any(|n| n.contains("kinetic")),
-        "{:?}",
-        e_cooler.notes
-    );
+    // The table answers only on its own program; the default (auto) follows the program
+    // with the kinetic model elsewhere, and an explicit empirical request there is refused.
+    let auto_longer = shrink(&with_sintering(180.0, 1600.0), ShrinkageModel::Auto);
+    assert_eq!(auto_longer.model, ShrinkageModel::Kinetic);
+    assert!((auto_longer.ld.total_pct - longer.ld.total_pct).abs() < 1e-9);
+    let auto_base = shrink(&FurnaceProgram::study(), ShrinkageModel::Auto);
+    assert_eq!(auto_base.model, ShrinkageModel::Empirical);
+    let cooler = with_sintering(60.0, 1500.0);
+    let err = thermal::simulate(&request(&m, &cooler, &part, ShrinkageModel::Empirical, false))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("empirical shrinkage table holds only"), "{err}");
 }

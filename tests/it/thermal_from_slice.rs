@@ -39,7 +39,7 @@ fn sliced_part_and_its_gcode_give_the_same_prediction() {
             "thermal",
             "--part",
             "tetra.stl",
-            "--fidelity",
+            "--shrinkage-model",
             "empirical",
             "--json",
         ],
@@ -50,7 +50,7 @@ fn sliced_part_and_its_gcode_give_the_same_prediction() {
             "thermal",
             "--gcode",
             "tetra.gcode",
-            "--fidelity",
+            "--shrinkage-model",
             "empirical",
             "--json",
         ],
@@ -59,8 +59,6 @@ fn sliced_part_and_its_gcode_give_the_same_prediction() {
     for key in [
         "mass_loss_partial_debind_pct",
         "mass_loss_total_pct",
-        "shrinkage_ld_pct",
-        "shrinkage_pd_pct",
         "defect_risk_index",
     ] {
         let (a, b) = (
@@ -74,6 +72,20 @@ fn sliced_part_and_its_gcode_give_the_same_prediction() {
             "{key}: {a} vs {b}"
         );
     }
+    // The shrinkages are box changes of the sintered shape: of the mesh's vertices from the STL,
+    // of the region outlines (simplified in the G-code's region comments) from the G-code. The
+    // same strain field, two point sets: the outlines reach the apex only layer by layer
+    // (measured: LD 0.006, PD 0.085 points apart), far inside the calibration SD (~0.4 %).
+    for key in ["shrinkage_ld_pct", "shrinkage_pd_pct"] {
+        let (a, b) = (
+            from_stl[key].as_f64().unwrap(),
+            from_gcode[key].as_f64().unwrap(),
+        );
+        let sd = from_stl[&format!("{}_sd_pct", key.trim_end_matches("_pct"))]
+            .as_f64()
+            .unwrap();
+        assert!((a - b).abs() < 0.25 * sd, "{key}: {a} vs {b} (SD {sd})");
+    }
     // The study tetrahedron at 50 %: upright rods hollow, horizontal rods infilled, so the
     // partial-debinding loss lies between SPEC's 100 % (3.4 %) and hollow (4.5–4.9 %) cuboids.
     let loss = from_stl["mass_loss_partial_debind_pct"].as_f64().unwrap();
@@ -86,7 +98,7 @@ fn sliced_part_and_its_gcode_give_the_same_prediction() {
             "tetra.stl",
             "--infill",
             "0",
-            "--fidelity",
+            "--shrinkage-model",
             "empirical",
             "--json",
         ],
@@ -99,7 +111,7 @@ fn sliced_part_and_its_gcode_give_the_same_prediction() {
             "tetra.stl",
             "--infill",
             "1",
-            "--fidelity",
+            "--shrinkage-model",
             "empirical",
             "--json",
         ],

@@ -43,6 +43,7 @@ pub const LAYER_PREVIEW: &str = "layers.svg";
 pub const THERMAL_CSV: &str = "thermal.csv";
 pub const THERMAL_SVG: &str = "thermal.svg";
 pub const COMPENSATED_STL: &str = "part-compensated.stl";
+pub const COMPENSATION_SVG: &str = "compensation.svg";
 pub const PACKING_JSON: &str = "packing.json";
 pub const BODIES_VTK: &str = "bodies.vtk";
 pub const CONTACTS_VTK: &str = "contacts.vtk";
@@ -75,12 +76,17 @@ pub fn execute(runner: &mut Runner<'_>, stages: &[StageId]) -> Result<Outputs> {
             StageId::Shape => out.shape = Some(shape_stage(runner)?),
             StageId::Slice => out.slice = Some(slice_stage(runner, need(&out.shape, "shape")?)?),
             StageId::Thermal => {
-                out.thermal = Some(thermal_stage(runner, need(&out.slice, "slice")?)?)
+                out.thermal = Some(thermal_stage(
+                    runner,
+                    need(&out.shape, "shape")?,
+                    need(&out.slice, "slice")?,
+                )?)
             }
             StageId::Compensate => {
                 out.compensate = Some(compensate_stage(
                     runner,
                     need(&out.shape, "shape")?,
+                    need(&out.slice, "slice")?,
                     need(&out.thermal, "thermal")?,
                 )?)
             }

@@ -45,7 +45,7 @@ pub use debinding_fit::{
     DebindFit, DefectCalibration, PORE_OPENING_LN_GAIN, SKIN_DEPTH_RANGE_MM, defect_threshold,
     fit_debinding, from_vector, ln_a_for_peak, to_vector,
 };
-pub use profile_out::render_profile_lines;
+pub use profile_out::{changed_lines, updated_profile};
 pub use simplex::nelder_mead;
 pub use sintering_fit::{SinterFit, fit_sintering, sintering_facts};
 
@@ -141,25 +141,35 @@ pub fn calibration_runs(
     }
     let tga = FurnaceProgram::tga_5c_per_min();
     let hollow = PartGeometry::calibration_cuboid(false, CuboidPose::Upright);
+    let full = PartGeometry::calibration_cuboid(true, CuboidPose::Upright);
+    let filament = PartGeometry::filament_piece();
+    let tetra = PartGeometry::study_tetrahedron();
     let run = |p: &FurnaceProgram, part: &PartGeometry, bed: bool| {
         debind(material, p, part, bed, settings)
     };
-    Ok(CalibrationRuns {
-        tga: run(&tga, &PartGeometry::filament_piece(), false)?,
-        filament: run(&study, &PartGeometry::filament_piece(), false)?,
-        full: run(
-            &study,
-            &PartGeometry::calibration_cuboid(true, CuboidPose::Recumbent),
-            false,
-        )?,
-        hollow: run(&study, &hollow, false)?,
-        tetra_air: run(&study, &PartGeometry::study_tetrahedron(), false)?,
-        tetra_bed: run(&study, &PartGeometry::study_tetrahedron(), true)?,
-        hollow_tga: if full_program {
-            Some(run(&tga, &hollow, false)?)
-        } else {
-            None
+    // Independent runs, two at a time (the machine's cores).
+    let ((tga_r, filament_r), ((full_r, hollow_r), ((air, bed), hollow_tga))) = rayon::join(
+        || rayon::join(|| run(&tga, &filament, false), || run(&study, &filament, false)),
+        || {
+            rayon::join(
+                || rayon::join(|| run(&study, &full, false), || run(&study, &hollow, false)),
+                || {
+                    rayon::join(
+                        || rayon::join(|| run(&study, &tetra, false), || run(&study, &tetra, true)),
+                        || full_program.then(|| run(&tga, &hollow, false)),
+                    )
+                },
+            )
         },
+    );
+    Ok(CalibrationRuns {
+        tga: tga_r?,
+        filament: filament_r?,
+        full: full_r?,
+        hollow: hollow_r?,
+        tetra_air: air?,
+        tetra_bed: bed?,
+        hollow_tga: hollow_tga.transpose()?,
     })
 }
 

@@ -7,7 +7,7 @@ use crate::thermal::debinding::{DebindSettings, debind};
 use crate::thermal::material::ThermalMaterial;
 use crate::thermal::part::{CuboidPose, PartGeometry};
 use crate::thermal::program::FurnaceProgram;
-use crate::thermal::sintering::{self, Fidelity};
+use crate::thermal::sintering::{self, ShrinkageModel};
 use crate::thermal::spec;
 use serde::Serialize;
 
@@ -59,7 +59,7 @@ pub fn fit_sintering(material: &ThermalMaterial, reference: &FurnaceProgram) -> 
 }
 
 /// The shrinkage facts of SPEC §3 against `material` on the reference program (both
-/// fidelities; the kinetic one runs the debinding model for its first-stage strain).
+/// models; the kinetic one runs the debinding model for its first-stage strain).
 pub fn sintering_facts(
     material: &ThermalMaterial,
     reference: &FurnaceProgram,
@@ -94,18 +94,18 @@ pub fn sintering_facts(
         material,
         reference,
         &hollow,
-        Fidelity::Kinetic,
+        ShrinkageModel::Kinetic,
         Some(&deb_hollow),
     )?;
     let kin_f = sintering::predict(
         material,
         reference,
         &full,
-        Fidelity::Kinetic,
+        ShrinkageModel::Kinetic,
         Some(&deb_full),
     )?;
-    let emp_h = sintering::predict(material, reference, &hollow, Fidelity::Empirical, None)?;
-    let emp_f = sintering::predict(material, reference, &full, Fidelity::Empirical, None)?;
+    let emp_h = sintering::predict(material, reference, &hollow, ShrinkageModel::Empirical, None)?;
+    let emp_f = sintering::predict(material, reference, &full, ShrinkageModel::Empirical, None)?;
     let (tl, tp) = (spec::TOTAL_HOLLOW_LD_PCT, spec::TOTAL_HOLLOW_PD_PCT);
     // 100 % infill totals are not measured: the product of SPEC's stage means, SD in quadrature.
     let comb = |a: (f64, f64), b: (f64, f64)| {
@@ -180,7 +180,7 @@ pub fn sintering_facts(
         material,
         &partial_prog,
         &full,
-        Fidelity::Kinetic,
+        ShrinkageModel::Kinetic,
         Some(&deb_p),
     )?;
     facts.push(fact(

@@ -1,4 +1,4 @@
-//! Pre-compensation (SPEC §3): scale the part by `1/(1 − s_LD)` in the layer plane and
+//! Affine pre-compensation (SPEC §3): scale the part by `1/(1 − s_LD)` in the layer plane and
 //! `1/(1 − s_PD)` along the print direction, so that it sinters to nominal size.
 //!
 //! The maps are linear in the print frame: `x' = a + M·(x − a)` with
@@ -6,7 +6,7 @@
 //! anchor `a` is the centre of the part's bounding box moved along `d` to the part's lowest
 //! point, so a part standing on the bed (PD = +z) stays on the bed, centred where it was.
 
-use super::sintering::ShrinkagePrediction;
+use crate::thermal::sintering::{ShrinkagePrediction, ShrinkageTotals};
 use crate::error::{Error, Result};
 use crate::geometry::{Mesh, Vec3};
 use serde::Serialize;
@@ -88,7 +88,7 @@ pub fn scale_map(f_ld: f64, f_pd: f64, d: Vec3, a: Vec3) -> impl Fn(Vec3) -> Vec
     }
 }
 
-fn extents(mesh: &Mesh) -> [f64; 3] {
+pub fn extents(mesh: &Mesh) -> [f64; 3] {
     match mesh.aabb() {
         Some((lo, hi)) => {
             let e = hi - lo;
@@ -135,7 +135,7 @@ pub fn compensate(
 /// [`compensate`] from the shrinkage totals alone.
 pub fn compensate_totals(
     mesh: &Mesh,
-    shrinkage: &super::sintering::ShrinkageTotals,
+    shrinkage: &ShrinkageTotals,
     pd: Vec3,
 ) -> Result<(Mesh, Compensation)> {
     let d = pd_unit(pd)?;
