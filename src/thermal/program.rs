@@ -433,6 +433,53 @@ impl FurnaceProgram {
         }
         peak
     }
+
+    /// This program with its sintering stage (the last stage with role `sintering`) changed to
+    /// peak at `peak_c` and dwell there `dwell_min`: its last ramp's target and the dwell that
+    /// follows it. What the peak and dwell sweeps of docs/thermal.md vary; errors name the
+    /// program and say what it lacks.
+    pub fn with_sintering(&self, peak_c: f64, dwell_min: f64) -> Result<FurnaceProgram> {
+        let place = format!("{}: sintering stage", self.origin);
+        let st = self
+            .stages
+            .iter()
+            .rposition(|s| s.role == StageRole::Sintering)
+            .ok_or_else(|| {
+                Error::input(
+                    &self.origin,
+                    "the program has no stage with role = \"sintering\"",
+                    "give the densification stage role = \"sintering\" to vary its peak and dwell",
+                )
+            })?;
+        let mut p = self.clone();
+        let segs = &mut p.stages[st].segments;
+        let ramp = segs
+            .iter()
+            .rposition(|s| matches!(s, Segment::Ramp { .. }))
+            .ok_or_else(|| {
+                Error::input(
+                    &place,
+                    "the sintering stage has no ramp to a peak",
+                    "add a ramp segment (kind = \"ramp\") to the sintering temperature",
+                )
+            })?;
+        if let Segment::Ramp { to_c, .. } = &mut segs[ramp] {
+            *to_c = peak_c;
+        }
+        match segs.get_mut(ramp + 1) {
+            Some(Segment::Dwell { time_min }) => *time_min = dwell_min,
+            _ => segs.insert(
+                ramp + 1,
+                Segment::Dwell {
+                    time_min: dwell_min,
+                },
+            ),
+        }
+        p.stages[st].name = format!("sintering {peak_c:.0} °C {:.2} h", dwell_min / 60.0);
+        p.name = format!("{} (sintering {peak_c:.0} °C, {dwell_min:.0} min)", self.name);
+        p.validate(&self.origin)?;
+        Ok(p)
+    }
 }
 
 impl SegmentFile {

@@ -24,3 +24,4 @@ mod thermal_compensation;
 mod thermal_extremes;
 mod thermal_fidelity;
 mod thermal_from_slice;
+mod thermal_sweep;

@@ -26,6 +26,7 @@
 mod kinetic;
 pub mod msc;
 pub mod range;
+pub mod sweep;
 mod table;
 
 pub use kinetic::BINDER_REMOVED_REACHED;
