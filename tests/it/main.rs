@@ -24,4 +24,5 @@ mod thermal_compensation;
 mod thermal_extremes;
 mod thermal_fidelity;
 mod thermal_from_slice;
+mod thermal_local;
 mod thermal_sweep;
