@@ -271,12 +271,30 @@ fn a_stage_computed_from_cached_inputs_equals_one_computed_from_fresh_inputs() {
         .find(|e| e.file_name().to_string_lossy().starts_with("thermal-"))
         .unwrap()
         .path();
-    let fresh = std::fs::read(thermal.join("result.json")).unwrap();
+    // Bit for bit, but for the wall-clock times the result records (keys ending in `_s`: the
+    // strain-field solve's `solve_s`), which no two runs share.
+    fn without_times(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.retain(|k, _| !k.ends_with("_s"));
+                m.values_mut().for_each(without_times);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(without_times),
+            _ => {}
+        }
+    }
+    let read = |p: &std::path::Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+        without_times(&mut v);
+        v
+    };
+    let fresh = read(&thermal.join("result.json"));
     std::fs::remove_dir_all(&thermal).unwrap();
     let v = run(&scene, &out);
     assert_eq!(names(&v, "stages_run"), ["thermal"]);
     assert!(
-        std::fs::read(thermal.join("result.json")).unwrap() == fresh,
+        read(&thermal.join("result.json")) == fresh,
         "thermal from the cached slice differs"
     );
 }
