@@ -134,6 +134,13 @@ fn changing_one_input_reruns_exactly_its_dependents() {
     // The report is one self-contained page.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("Verdict") && !html.contains("src=\"http"));
+    // Its compensation section shows the mode used and the predicted sintered part over the
+    // nominal one (issue 13 "Report"; predistort is the scene default).
+    assert!(html.contains("Compensation") && html.contains("predistort"));
+    assert!(
+        html.contains("Predicted sintered part against the nominal one"),
+        "no sintered-vs-nominal overlay in the report"
+    );
     // Superseded stage results are swept from the cache.
     let cached = std::fs::read_dir(out.join(".aggfab-cache"))
         .unwrap()

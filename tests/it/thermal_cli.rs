@@ -37,12 +37,24 @@ fn thermal_json_has_the_contract_keys() {
         "shrinkage_pd_sd_pct",
         "peak_mass_loss_rate_pct_per_min",
         "defect_risk",
+        "shrinkage_model",
     ] {
         assert!(
             v.get(key).is_some_and(|x| !x.is_null()),
             "missing {key}: {out}"
         );
     }
+    // Issue 13's contract: which model ran and why; the residual distortion is there, null for
+    // a part given by numbers (no shape to distort).
+    assert!(
+        v["shrinkage_model"]
+            .as_str()
+            .unwrap()
+            .starts_with("empirical (auto)"),
+        "{}",
+        v["shrinkage_model"]
+    );
+    assert!(v.get("residual_distortion_mm").is_some_and(|x| x.is_null()));
     // Hollow walls in the optimised program: SPEC §3 values, within one SD.
     let partial = v["mass_loss_partial_debind_pct"].as_f64().unwrap();
     assert!((partial - 4.7).abs() < 0.3, "{partial}");
