@@ -19,6 +19,8 @@ pub mod shape_args;
 pub mod slice;
 pub mod strength;
 pub mod thermal;
+pub mod thermal_fit;
+pub mod thermal_part;
 pub mod validate;
 
 use aggfab::Result;

@@ -20,7 +20,8 @@
 //! nearer end).
 
 use super::polygon::{
-    Island, Point2, dist, intersect, loop_length, offset, offset_round, polyline_length, total_area,
+    Island, Point2, dist, intersect, loop_length, offset, offset_round, polyline_length,
+    simplify_loop, total_area,
 };
 use super::settings::SliceSettings;
 use super::slice::Layers;
@@ -94,6 +95,58 @@ pub struct IslandPlan {
     pub hollow: Option<Hollow>,
     pub perimeter_mm: f64,
     pub infill_mm: f64,
+    /// The island's outline simplified to [`REGION_OUTLINE_TOLERANCE_MM`]: where this region
+    /// lies, for the thermal stage's strain field (written into the G-code as a region comment).
+    pub outline: Island,
+    /// Wall of an infilled island, mm: its mean local thickness radius in 3-D, measured on the
+    /// part by the slice job ([`super::wall_measure`]). `None` until then, and always for hollow islands, whose
+    /// wall is their perimeters' width (toolpaths planned from layers alone fall back on the
+    /// in-plane [`inscribed_radius_mm`] of the outline in the statistics).
+    pub slab_thickness_mm: Option<f64>,
+}
+
+/// Deviation allowed when an island's outline is simplified for the region map, mm: a tenth
+/// of the 0.5 mm strain-field cell, far below the shrinkage displacements it places (~0.1 mm
+/// differences between regions).
+pub const REGION_OUTLINE_TOLERANCE_MM: f64 = 0.05;
+/// Accuracy of [`inscribed_radius_mm`], mm.
+pub const INSCRIBED_RADIUS_TOLERANCE_MM: f64 = 0.002;
+
+/// Radius of the largest disc inside `isl` (the largest inset that leaves anything), by
+/// bisection on the inset distance; an island of area A holds no disc larger than √(A/π). The
+/// in-plane stand-in for the 3-D local thickness where toolpaths were planned without a mesh.
+pub fn inscribed_radius_mm(isl: &Island) -> f64 {
+    let one = std::slice::from_ref(isl);
+    let mut lo = 0.0;
+    let mut hi = (isl.area_mm2().max(0.0) / std::f64::consts::PI).sqrt() * 1.001;
+    while hi - lo > INSCRIBED_RADIUS_TOLERANCE_MM {
+        let mid = 0.5 * (lo + hi);
+        if offset(one, -mid).is_empty() {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// `isl` simplified to [`REGION_OUTLINE_TOLERANCE_MM`]; loops too small to survive keep their
+/// points (contour) or are dropped (holes below the tolerance).
+fn region_outline(isl: &Island) -> Island {
+    let contour = simplify_loop(&isl.contour, REGION_OUTLINE_TOLERANCE_MM);
+    Island {
+        contour: if contour.is_empty() {
+            isl.contour.clone()
+        } else {
+            contour
+        },
+        holes: isl
+            .holes
+            .iter()
+            .map(|h| simplify_loop(h, REGION_OUTLINE_TOLERANCE_MM))
+            .filter(|h| !h.is_empty())
+            .collect(),
+    }
 }
 
 /// One layer's paths, in print order.
@@ -112,6 +165,9 @@ pub struct LayerPaths {
 pub struct Toolpaths {
     pub layers: Vec<LayerPaths>,
     pub extrusion_width_mm: f64,
+    /// Translation that put the part from its file's frame onto the bed, mm (zero until the
+    /// slice job places it): file coordinates = bed coordinates − this.
+    pub placement_mm: [f64; 3],
 }
 
 /// Plans every layer (in parallel: layers are independent until they are ordered).
@@ -154,6 +210,7 @@ pub fn plan_toolpaths(layers: &Layers, s: &SliceSettings) -> Toolpaths {
     Toolpaths {
         layers: out,
         extrusion_width_mm: s.extrusion_width_mm,
+        placement_mm: [0.0; 3],
     }
 }
 
@@ -216,6 +273,8 @@ fn plan_island(
         hollow: None,
         perimeter_mm,
         infill_mm: 0.0,
+        outline: region_outline(isl),
+        slab_thickness_mm: None,
     };
     let rho = s.infill_density;
     let decide = || -> std::result::Result<Vec<Island>, Hollow> {

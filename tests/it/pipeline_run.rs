@@ -136,6 +136,13 @@ fn changing_one_input_reruns_exactly_its_dependents() {
     // The report is one self-contained page.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("Verdict") && !html.contains("src=\"http"));
+    // Its compensation section shows the mode used and the predicted sintered part over the
+    // nominal one (issue 13 "Report"; predistort is the scene default).
+    assert!(html.contains("Compensation") && html.contains("predistort"));
+    assert!(
+        html.contains("Predicted sintered part against the nominal one"),
+        "no sintered-vs-nominal overlay in the report"
+    );
     // Superseded stage results are swept from the cache.
     let cached = std::fs::read_dir(out.join(".aggfab-cache"))
         .unwrap()
@@ -273,12 +280,14 @@ fn a_stage_computed_from_cached_inputs_equals_one_computed_from_fresh_inputs() {
         .find(|e| e.file_name().to_string_lossy().starts_with("thermal-"))
         .unwrap()
         .path();
-    let fresh = std::fs::read(thermal.join("result.json")).unwrap();
+    // Bit for bit: a stage result records no wall-clock time.
+    let read = |p: &std::path::Path| std::fs::read(p).unwrap();
+    let fresh = read(&thermal.join("result.json"));
     std::fs::remove_dir_all(&thermal).unwrap();
     let v = run(&scene, &out);
     assert_eq!(names(&v, "stages_run"), ["thermal"]);
     assert!(
-        std::fs::read(thermal.join("result.json")).unwrap() == fresh,
+        read(&thermal.join("result.json")) == fresh,
         "thermal from the cached slice differs"
     );
 }

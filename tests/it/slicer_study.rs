@@ -382,18 +382,30 @@ fn vertices_exactly_on_the_slice_plane_are_handled() {
 #[test]
 fn wall_thickness_of_a_hollow_and_a_full_cuboid() {
     // SPEC §3's cuboid 15 × 3.54 × 3.54 mm, upright. At 0 % infill every class is one
-    // contour thick (0.6 mm). At 100 % the section 3.54 × 3.54 mm gets infill and its class is
-    // 2A/P = a/2 = 1.77 mm (half the section).
+    // contour thick (0.6 mm). At 100 % the section 3.54 × 3.54 mm gets infill and its wall is
+    // the mean local thickness (src/slicer/wall_measure.rs: at a point, the radius of the
+    // largest inscribed ball containing it). For a long square prism of side a that is a/2
+    // inside the inscribed circle and r = (x + y) + √(2xy) in a corner (the disk tangent to
+    // both sides through the point, x, y its distances to them): the mean over the square is
+    // 0.46423·a (numerical quadrature of that closed form) = 1.6434 mm, away from the ends.
+    // The end layers vent through the end faces too and are thinner.
+    const MEAN_SQUARE: f64 = 0.46423 * 3.54;
     let mesh = boxed(3.54, 3.54, 15.0);
     let j = job(&mesh, &settings(0.0));
     assert_eq!(j.stats.wall_thickness.len(), 1);
     assert!(!j.stats.wall_thickness[0].infilled);
     assert!((j.stats.wall_thickness[0].thickness_mm - 0.6).abs() < 1e-9);
     let j = job(&mesh, &settings(1.0));
+    let mid = &j.toolpaths.layers[j.toolpaths.layers.len() / 2].islands[0];
+    let l = mid.slab_thickness_mm.expect("an infilled island is measured");
+    // Ball centres only at the ≤ 600 samples of each island: the best ball is missed by up to
+    // half a cell, so the measure runs low, by < 1.5 %.
+    assert!(l < MEAN_SQUARE && l > 0.985 * MEAN_SQUARE, "middle layer {l} against {MEAN_SQUARE}");
     let c = &j.stats.wall_thickness;
-    assert_eq!(c.len(), 1, "{c:?}");
-    assert!(c[0].infilled);
-    assert!((c[0].thickness_mm - 1.77).abs() < 1e-6);
+    assert!(c.iter().all(|w| w.infilled && w.thickness_mm <= MEAN_SQUARE), "{c:?}");
+    let mean: f64 = c.iter().map(|w| w.thickness_mm * w.volume_fraction).sum();
+    // 30 layers, the few at each end thinner: the mean lies a few % below the prism's.
+    assert!(mean > 0.9 * MEAN_SQUARE && mean < MEAN_SQUARE, "{mean}");
     // 100 % infill: nearly solid (the rounded bead leaves the corners of each line empty)
     assert!(j.stats.solid_fraction > 0.75 && j.stats.solid_fraction < 1.0);
 }
