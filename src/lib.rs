@@ -14,6 +14,7 @@
 pub mod dem;
 pub mod dem_bridge;
 pub mod error;
+pub mod flow;
 pub mod geometry;
 pub mod output;
 pub mod pipeline;

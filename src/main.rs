@@ -36,6 +36,8 @@ enum Command {
     Pack(Box<cli::pack::PackArgs>),
     /// Pack the sintered aggregates and judge their stress tail against the material strength.
     Validate(Box<cli::validate::ValidateArgs>),
+    /// Porosity, tortuosity and lattice-Boltzmann permeability of a packing section (SPEC §4b).
+    Flow(Box<cli::flow::FlowArgs>),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
         Command::Compensate(args) => cli::compensate::run(args),
         Command::Pack(args) => cli::pack::run(*args),
         Command::Validate(args) => cli::validate::run(*args),
+        Command::Flow(args) => cli::flow::run(*args),
     });
     match outcome {
         Ok(Ok(())) => ExitCode::SUCCESS,

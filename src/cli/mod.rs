@@ -10,6 +10,7 @@ macro_rules! outln {
 }
 
 pub mod compensate;
+pub mod flow;
 pub mod lammps;
 pub mod pack;
 pub mod run;

@@ -110,18 +110,8 @@ pub fn radial_distribution(
     }
 }
 
-/// Carman–Kozeny permeability (SPEC §4), m²: `k = Ψ² dp² ε³ / (150 (1 − ε)²)` with `dp` the
-/// volume-equivalent diameter. An estimate: the correlation is for random packings of
-/// near-spheres.
-pub fn carman_kozeny_m2(sphericity: f64, equivalent_diameter_m: f64, porosity: f64) -> f64 {
-    sphericity * sphericity * equivalent_diameter_m * equivalent_diameter_m * porosity.powi(3)
-        / (150.0 * (1.0 - porosity).powi(2))
-}
-
-/// Geometric tortuosity correlation of SPEC §4: `τ = 1 − 1.5 ln ε`.
-pub fn tortuosity(porosity: f64) -> f64 {
-    1.0 - 1.5 * porosity.ln()
-}
+// The Carman–Kozeny and tortuosity correlations live in `crate::flow::correlations`.
+pub use crate::flow::correlations::{carman_kozeny_m2, tortuosity_correlation as tortuosity};
 
 /// Mean number of particle–particle contacts per body, counting each contact for both bodies.
 pub fn coordination_number(bodies: usize, particle_contacts: usize) -> f64 {
@@ -182,14 +172,5 @@ mod tests {
                 .filter(|(_, r)| **r < 0.9 * a)
                 .all(|(g, _)| *g == 0.0)
         );
-    }
-
-    #[test]
-    fn carman_kozeny_matches_the_formula_for_spheres() {
-        // ε = 0.4, dp = 1 mm, Ψ = 1: k = 1e-6 · 0.064 / (150 · 0.36) = 1.185e-9 m².
-        let k = carman_kozeny_m2(1.0, 1e-3, 0.4);
-        assert!((k / 1.185_185e-9 - 1.0).abs() < 1e-5, "{k}");
-        assert!((tortuosity(0.4) - (1.0 - 1.5 * 0.4f64.ln())).abs() < 1e-15);
-        assert!(tortuosity(1.0) == 1.0);
     }
 }

@@ -1,0 +1,542 @@
+//! The whole flow job on one section: voxels, porosity against the capsules, the two
+//! tortuosities, the lattice Boltzmann permeability and everything derived from it.
+
+use super::bed::{Bed, CapsuleGrid};
+use super::correlations::{
+    DARCY_M2, WATER_DENSITY_KG_M3, WATER_VISCOSITY_M2_S, carman_kozeny_m2, tortuosity_correlation,
+};
+use super::geodesic::{Geodesic, shortest_path};
+use super::lbm::{
+    Collision, Drive, LatticeFigures, LbmRun, LbmSettings, Precision, Sample, measure, solve,
+};
+use super::presets::FlowPreset;
+use super::section::{SectionRequest, resolve};
+use super::tortuosity::{PathSettings, PathTortuosity, path_tortuosity};
+use super::voxels::{FLUID, Voxels, voxelise};
+use crate::dem::Fidelity;
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Largest relative density variation the driving may cause across the lattice: the
+/// compressibility error on k is of this order (0.1 %).
+pub const DENSITY_SPAN: f64 = 1e-3;
+
+/// Default TRT relaxation time τ⁺: with Λ fixed k does not depend on it (tests/it/flow_lbm.rs),
+/// so it is chosen for the fewest iterations to a steady flux (docs/flow.md, "relaxation time").
+pub const TAU_TRT_DEFAULT: f64 = 1.5;
+
+/// Default BGK relaxation time: Palabos's permeability tutorial's ω = 1.
+pub const TAU_BGK_DEFAULT: f64 = 1.0;
+
+/// How the flow is driven (`--drive`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DriveKind {
+    /// Pressure difference between the open inlet and outlet faces (Palabos's tutorial).
+    Pressure,
+    /// The study's set-up: Poiseuille velocity inlet, outlet at ambient pressure.
+    Study,
+    /// Body force, periodic along z (the outlet buffer joins the inlet buffer).
+    Force,
+}
+
+impl DriveKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            DriveKind::Pressure => "pressure",
+            DriveKind::Study => "study",
+            DriveKind::Force => "force",
+        }
+    }
+}
+
+impl std::str::FromStr for DriveKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<DriveKind> {
+        match s {
+            "pressure" => Ok(DriveKind::Pressure),
+            "study" => Ok(DriveKind::Study),
+            "force" => Ok(DriveKind::Force),
+            _ => Err(Error::input(
+                "--drive",
+                format!("unknown drive '{s}'"),
+                "use pressure, study or force",
+            )),
+        }
+    }
+}
+
+/// `--collision`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CollisionKind {
+    Trt,
+    Bgk,
+}
+
+impl std::str::FromStr for CollisionKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<CollisionKind> {
+        match s {
+            "trt" => Ok(CollisionKind::Trt),
+            "bgk" => Ok(CollisionKind::Bgk),
+            _ => Err(Error::input(
+                "--collision",
+                format!("unknown collision operator '{s}'"),
+                "use trt or bgk",
+            )),
+        }
+    }
+}
+
+/// The solver's knobs; `None` takes the default or the preset.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverRequest {
+    pub collision: CollisionKind,
+    pub tau: Option<f64>,
+    pub precision: Precision,
+    pub tolerance: Option<f64>,
+    pub max_iterations: Option<u64>,
+    pub drive: DriveKind,
+}
+
+impl Default for SolverRequest {
+    fn default() -> Self {
+        SolverRequest {
+            collision: CollisionKind::Trt,
+            tau: None,
+            precision: Precision::F64,
+            tolerance: None,
+            max_iterations: None,
+            drive: DriveKind::Pressure,
+        }
+    }
+}
+
+/// A flow job.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlowRequest {
+    pub section: SectionRequest,
+    /// Cell size, mm (None: from the fidelity preset).
+    pub dx_mm: Option<f64>,
+    pub fidelity: Fidelity,
+    /// Free fluid before and after the sample, mm (None: one smallest capsule diameter, at
+    /// least two cells; the study's 15 mm for the study drive).
+    pub buffer_mm: Option<f64>,
+    pub tortuosity_only: bool,
+    pub paths: PathSettings,
+    pub solver: SolverRequest,
+    /// Superficial velocity at which pressure drops and Reynolds numbers are quoted, m/s.
+    pub velocity_m_s: f64,
+}
+
+impl Default for FlowRequest {
+    fn default() -> Self {
+        FlowRequest {
+            section: SectionRequest::Default,
+            dx_mm: None,
+            fidelity: Fidelity::Standard,
+            buffer_mm: None,
+            tortuosity_only: false,
+            paths: PathSettings::default(),
+            solver: SolverRequest::default(),
+            velocity_m_s: super::correlations::STUDY_VELOCITY_M_S,
+        }
+    }
+}
+
+/// The section as computed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SectionInfo {
+    pub description: String,
+    pub z_mm: [f64; 2],
+    pub box_xy_mm: Option<[f64; 4]>,
+    pub height_mm: f64,
+    pub area_mm2: f64,
+    pub note: Option<String>,
+}
+
+/// The grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridInfo {
+    pub dims: [usize; 3],
+    pub dx_mm: f64,
+    pub cells_per_dp: f64,
+    pub buffer_cells: usize,
+    pub open_cells_per_plane: usize,
+    pub sample_cells: usize,
+    /// Fluid cells no D3Q19 path joins to the inlet or outlet (left out of the solver).
+    pub isolated_fluid_cells: usize,
+    /// Porosity of the voxels minus that of the capsules (the voxelisation's error).
+    pub porosity_error: f64,
+}
+
+/// Permeability and the flow figures (SI at the operating point, and the run's own).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlowFigures {
+    pub permeability_m2: f64,
+    pub permeability_darcy: f64,
+    /// Superficial velocity of the operating point, m/s, and the interstitial `q/ε`.
+    pub superficial_velocity_m_s: f64,
+    pub interstitial_velocity_m_s: f64,
+    /// Pressure drop over the section's height at the operating point (Darcy), Pa, and Pa/m.
+    pub pressure_drop_pa: f64,
+    pub pressure_gradient_pa_m: f64,
+    /// Reynolds numbers of the operating point: on the volume-equivalent diameter, and on the
+    /// section's width (the study's Re ≈ 5 on the cylinder).
+    pub reynolds_particle: f64,
+    pub reynolds_width: f64,
+    /// The lattice run's own particle Reynolds number (creeping flow: ≪ 1).
+    pub reynolds_lattice: f64,
+    pub lattice: LatticeFigures,
+    pub run: RunInfo,
+}
+
+/// How the lattice ran.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    pub solver: String,
+    pub collision: Collision,
+    pub magic: f64,
+    pub viscosity_lattice: f64,
+    pub precision: Precision,
+    pub drive: DriveKind,
+    pub tolerance: f64,
+    pub residual: f64,
+    pub iterations: u64,
+    pub loop_s: f64,
+    /// Million fluid-node updates per second.
+    pub mlups: f64,
+    /// Million cell updates per second counting every cell of the lattice, solid included
+    /// (how Palabos counts): the same-denominator figure for comparing solvers.
+    pub mlups_all_cells: f64,
+    pub threads: usize,
+    pub memory_mb: f64,
+}
+
+/// Everything `aggfab flow` reports (`--json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlowResult {
+    pub porosity: f64,
+    pub porosity_reference: f64,
+    pub tortuosity_geometric: f64,
+    pub tortuosity_hydraulic: Option<f64>,
+    pub tortuosity_shortest: f64,
+    pub tortuosity_correlation: f64,
+    pub permeability_m2: Option<f64>,
+    pub permeability_darcy: Option<f64>,
+    pub permeability_carman_kozeny_m2: f64,
+    /// LBM k over Carman–Kozeny.
+    pub carman_kozeny_ratio: Option<f64>,
+    pub dx_mm: f64,
+    pub fluid_nodes: usize,
+    pub iterations: Option<u64>,
+    pub mlups: Option<f64>,
+    pub wall_s: f64,
+    pub sphericity: f64,
+    pub equivalent_diameter_mm: f64,
+    pub fidelity: Fidelity,
+    pub section: SectionInfo,
+    pub grid: GridInfo,
+    pub paths: PathTortuosity,
+    pub geodesic: Geodesic,
+    pub flow: Option<FlowFigures>,
+    /// Files written with `--out`.
+    pub files: Vec<String>,
+}
+
+/// A result with the fields behind it (for pictures and VTK).
+pub struct FlowOutcome {
+    pub result: FlowResult,
+    pub voxels: Voxels,
+    pub run: Option<LbmRun>,
+}
+
+/// The voxels and every geometric figure, before any flow: what a Palabos deck carries.
+pub struct Prepared {
+    pub voxels: Voxels,
+    /// Fluid cells connected to the faces.
+    pub connected: Vec<bool>,
+    pub result: FlowResult,
+    pub sample: Sample,
+    pub settings: LbmSettings,
+}
+
+/// Voxelises, checks and measures the geometry of the section (everything but the flow).
+pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
+    let t0 = Instant::now();
+    let preset = FlowPreset::of(req.fidelity);
+    let (section, note) = resolve(&req.section, bed)?;
+    let (dx_m, dx_flag) = match req.dx_mm {
+        Some(d) => (d * 1e-3, "--dx-mm"),
+        None => (bed.dp_min_m / preset.cells_per_dp, "--fidelity"),
+    };
+    crate::error::require_positive(dx_flag, dx_m * 1e3, "mm")?;
+    let buffer_m = match (req.buffer_mm, req.solver.drive) {
+        (Some(b), _) => b * 1e-3,
+        (None, DriveKind::Study) => 15e-3,
+        (None, _) => bed.dp_min_m.max(2.0 * dx_m),
+    };
+    let voxels = voxelise(bed, &section, dx_m, buffer_m, dx_flag)?;
+    let (open, fluid) = voxels.sample_counts();
+    if fluid == 0 {
+        return Err(Error::input(
+            "flow section",
+            format!(
+                "{} is fully solid at {:.3} mm cells: no pore space to flow through",
+                voxels.section.describe(),
+                dx_m * 1e3
+            ),
+            "move or enlarge --section-mm/--box-mm, or use smaller cells",
+        ));
+    }
+    if fluid == open {
+        return Err(Error::input(
+            "flow section",
+            format!(
+                "{} holds no aggregate: it is empty fluid",
+                voxels.section.describe()
+            ),
+            "choose heights inside the packed bed (--section-mm) or a box that cuts aggregates (--box-mm)",
+        ));
+    }
+    let porosity = voxels.porosity();
+    let porosity_reference = super::reference::porosity(bed, &voxels.section);
+    let grid = CapsuleGrid::new(&bed.capsules);
+    let paths = path_tortuosity(bed, &grid, &voxels.section, &req.paths)?;
+    let geodesic = shortest_path(&voxels).ok_or_else(|| {
+        Error::input(
+            "flow section",
+            format!("no pore path through the fluid cells joins the bottom of {} to its top: it is closed to flow", voxels.section.describe()),
+            "choose another section, or smaller cells that resolve the throats",
+        )
+    })?;
+    let (connected, isolated) = voxels.connected_fluid();
+    let (d_eq, psi) = bed.equivalent_diameter_and_sphericity();
+    let k_ck = carman_kozeny_m2(psi, d_eq, porosity);
+    // Drive magnitudes: the density may vary by DENSITY_SPAN across the lattice.
+    let nz = voxels.dims[2] as f64;
+    let dp = DENSITY_SPAN * super::lbm::lattice::CS2;
+    let collision = match req.solver.collision {
+        CollisionKind::Trt => Collision::trt(req.solver.tau.unwrap_or(TAU_TRT_DEFAULT)),
+        CollisionKind::Bgk => Collision::Bgk {
+            tau: req.solver.tau.unwrap_or(TAU_BGK_DEFAULT),
+        },
+    };
+    collision.rates()?;
+    let nu = collision.viscosity();
+    let drive = match req.solver.drive {
+        DriveKind::Pressure => Drive::Pressure { dp },
+        DriveKind::Force => Drive::Force { g: dp / nz },
+        DriveKind::Study => {
+            let k_lat = k_ck / (dx_m * dx_m);
+            let u_mean = k_lat * dp / nz / nu * porosity;
+            Drive::Velocity {
+                u_mean,
+                profile: inlet_profile(&voxels),
+                dp_guess: dp,
+            }
+        }
+    };
+    let settings = LbmSettings {
+        collision,
+        precision: req.solver.precision,
+        tolerance: req.solver.tolerance.unwrap_or(preset.tolerance),
+        max_iterations: req.solver.max_iterations.unwrap_or(preset.max_iterations),
+        check_every: None,
+        drive,
+    };
+    let sample = Sample {
+        z_start: voxels.sample_z[0],
+        z_end: voxels.sample_z[1],
+        open_cells: voxels.open_cells as f64,
+    };
+    let fluid_nodes = connected.iter().filter(|c| **c).count();
+    let s = &voxels.section;
+    let result = FlowResult {
+        porosity,
+        porosity_reference,
+        tortuosity_geometric: paths.mean,
+        tortuosity_hydraulic: None,
+        tortuosity_shortest: geodesic.tortuosity_shortest,
+        tortuosity_correlation: tortuosity_correlation(porosity),
+        permeability_m2: None,
+        permeability_darcy: None,
+        permeability_carman_kozeny_m2: k_ck,
+        carman_kozeny_ratio: None,
+        dx_mm: dx_m * 1e3,
+        fluid_nodes,
+        iterations: None,
+        mlups: None,
+        wall_s: t0.elapsed().as_secs_f64(),
+        sphericity: psi,
+        equivalent_diameter_mm: d_eq * 1e3,
+        fidelity: req.fidelity,
+        section: SectionInfo {
+            description: s.describe(),
+            z_mm: [s.z_lo_m * 1e3, s.z_hi_m * 1e3],
+            box_xy_mm: s.box_xy_m.map(|b| b.map(|v| v * 1e3)),
+            height_mm: s.height_m() * 1e3,
+            area_mm2: s.area_m2() * 1e6,
+            note,
+        },
+        grid: GridInfo {
+            dims: voxels.dims,
+            dx_mm: dx_m * 1e3,
+            cells_per_dp: bed.dp_min_m / dx_m,
+            buffer_cells: voxels.buffer_cells,
+            open_cells_per_plane: voxels.open_cells,
+            sample_cells: open,
+            isolated_fluid_cells: isolated,
+            porosity_error: porosity - porosity_reference,
+        },
+        paths,
+        geodesic,
+        flow: None,
+        files: Vec::new(),
+    };
+    Ok(Prepared {
+        voxels,
+        connected,
+        result,
+        sample,
+        settings,
+    })
+}
+
+/// Inlet profile of the study drive: Poiseuille in the cylinder, `u ∝ 1 − r²/R²`, or the
+/// product of two parabolas in a box; normalised to mean 1 over the inlet's open cells.
+fn inlet_profile(v: &Voxels) -> Vec<f64> {
+    let [nx, ny, _] = v.dims;
+    let s = &v.section;
+    let mut p = vec![0.0; nx * ny];
+    for y in 0..ny {
+        for x in 0..nx {
+            if v.state[y * nx + x] != FLUID {
+                continue;
+            }
+            let c = v.centre(x, y, 0);
+            p[y * nx + x] = match s.box_xy_m {
+                None => (1.0 - (c[0] * c[0] + c[1] * c[1]) / (s.radius_m * s.radius_m)).max(0.0),
+                Some([x0, x1, y0, y1]) => {
+                    let a = (2.0 * (c[0] - x0) / (x1 - x0) - 1.0).powi(2);
+                    let b = (2.0 * (c[1] - y0) / (y1 - y0) - 1.0).powi(2);
+                    ((1.0 - a) * (1.0 - b)).max(0.0)
+                }
+            };
+        }
+    }
+    let mean = p.iter().sum::<f64>() / v.open_cells as f64;
+    p.iter().map(|q| q / mean).collect()
+}
+
+/// Figures at the operating point from a lattice permeability (shared with the Palabos reader).
+pub fn flow_figures(
+    prep: &FlowResult,
+    lattice: LatticeFigures,
+    run: RunInfo,
+    velocity_m_s: f64,
+) -> FlowFigures {
+    let dx = prep.dx_mm * 1e-3;
+    let k = lattice.k_lattice * dx * dx;
+    let mu = WATER_DENSITY_KG_M3 * WATER_VISCOSITY_M2_S;
+    let h = prep.section.height_mm * 1e-3;
+    let width = match prep.section.box_xy_mm {
+        None => 2.0 * (prep.section.area_mm2 / std::f64::consts::PI).sqrt() * 1e-3,
+        Some([x0, x1, y0, y1]) => (x1 - x0).min(y1 - y0) * 1e-3,
+    };
+    let d_eq = prep.equivalent_diameter_mm * 1e-3;
+    let reynolds_lattice = lattice.superficial * (d_eq / dx) / run.viscosity_lattice;
+    FlowFigures {
+        permeability_m2: k,
+        permeability_darcy: k / DARCY_M2,
+        superficial_velocity_m_s: velocity_m_s,
+        interstitial_velocity_m_s: velocity_m_s / prep.porosity,
+        pressure_drop_pa: mu * velocity_m_s * h / k,
+        pressure_gradient_pa_m: mu * velocity_m_s / k,
+        reynolds_particle: velocity_m_s * d_eq / WATER_VISCOSITY_M2_S,
+        reynolds_width: velocity_m_s * width / WATER_VISCOSITY_M2_S,
+        reynolds_lattice,
+        lattice,
+        run,
+    }
+}
+
+/// Fills the flow figures of a result.
+pub fn with_flow(mut r: FlowResult, f: FlowFigures) -> FlowResult {
+    r.permeability_m2 = Some(f.permeability_m2);
+    r.permeability_darcy = Some(f.permeability_darcy);
+    r.carman_kozeny_ratio = Some(f.permeability_m2 / r.permeability_carman_kozeny_m2);
+    r.tortuosity_hydraulic = Some(f.lattice.tortuosity_hydraulic);
+    r.iterations = Some(f.run.iterations);
+    r.mlups = Some(f.run.mlups);
+    r.flow = Some(f);
+    r
+}
+
+/// Runs a flow job on `bed` in a pool of `threads` workers (None: all cores).
+pub fn run(
+    bed: &Bed,
+    req: &FlowRequest,
+    threads: Option<usize>,
+    progress: Option<&mut super::lbm::solver::Progress<'_>>,
+) -> Result<FlowOutcome> {
+    crate::dem::scene::in_pool(threads, move |_| run_here(bed, req, progress))?
+}
+
+fn run_here(
+    bed: &Bed,
+    req: &FlowRequest,
+    progress: Option<&mut super::lbm::solver::Progress<'_>>,
+) -> Result<FlowOutcome> {
+    let t0 = Instant::now();
+    let prep = prepare(bed, req)?;
+    if req.tortuosity_only {
+        let mut result = prep.result;
+        result.wall_s = t0.elapsed().as_secs_f64();
+        return Ok(FlowOutcome {
+            result,
+            voxels: prep.voxels,
+            run: None,
+        });
+    }
+    let Prepared {
+        voxels,
+        connected,
+        result,
+        sample,
+        settings,
+    } = prep;
+    let lattice = voxels.lattice(connected, matches!(settings.drive, Drive::Force { .. }));
+    let run = solve(&lattice, &settings, progress)?;
+    let figures = measure(&run, &sample);
+    let info = RunInfo {
+        solver: "aggfab".into(),
+        collision: settings.collision,
+        magic: settings.collision.magic(),
+        viscosity_lattice: run.viscosity,
+        precision: settings.precision,
+        drive: req.solver.drive,
+        tolerance: settings.tolerance,
+        residual: run.residual,
+        iterations: run.iterations,
+        loop_s: run.loop_s,
+        mlups: run.mlups,
+        mlups_all_cells: voxels.state.len() as f64 * run.iterations as f64
+            / run.loop_s.max(1e-12)
+            / 1e6,
+        threads: run.threads,
+        memory_mb: (run.nodes.n * super::lbm::Nodes::bytes_per_node(settings.precision.bytes()))
+            as f64
+            / 1e6,
+    };
+    let flow = flow_figures(&result, figures, info, req.velocity_m_s);
+    let mut result = with_flow(result, flow);
+    result.wall_s = t0.elapsed().as_secs_f64();
+    Ok(FlowOutcome {
+        result,
+        voxels,
+        run: Some(run),
+    })
+}
