@@ -28,13 +28,13 @@ pub struct FlowArgs {
     pub packing: PathBuf,
     /// Cylinder section between two heights Z0,Z1, mm (packing coordinates); default: the bed
     /// less 30 mm at top and bottom
-    #[arg(long = "section-mm", value_name = "Z0,Z1", value_parser = pair, conflicts_with = "box_mm")]
+    #[arg(long = "section-mm", value_name = "Z0,Z1", value_parser = pair, conflicts_with = "box_mm", allow_hyphen_values = true)]
     pub section_mm: Option<[f64; 2]>,
     /// Box section X0,X1,Y0,Y1,Z0,Z1, mm; its four side faces are walls; default: none
-    #[arg(long = "box-mm", value_name = "X0,X1,Y0,Y1,Z0,Z1", value_parser = six)]
+    #[arg(long = "box-mm", value_name = "X0,X1,Y0,Y1,Z0,Z1", value_parser = six, allow_hyphen_values = true)]
     pub box_mm: Option<[f64; 6]>,
     /// Cell size, mm; default: from --fidelity (cells per smallest capsule diameter)
-    #[arg(long = "dx-mm", value_name = "MM")]
+    #[arg(long = "dx-mm", value_name = "MM", allow_negative_numbers = true)]
     pub dx_mm: Option<f64>,
     /// fast (4 cells per smallest capsule diameter, flux tolerance 1e-3), standard (8, 1e-4) or
     /// paper (30, 1e-5)
@@ -66,7 +66,8 @@ pub struct FlowArgs {
     /// Collision operator: trt (permeability independent of tau) or bgk (the study's)
     #[arg(long, default_value = "trt", value_parser = super::parse_arg::<CollisionKind>)]
     pub collision: CollisionKind,
-    /// Relaxation time (TRT: tau+; lattice units, > 0.5); default: 1.5 for TRT, 1 for BGK
+    /// Relaxation time (TRT: tau+; lattice units, > 0.5); default: TRT chosen for the fewest
+    /// iterations (0.52–1, k does not depend on it), BGK 1
     #[arg(long)]
     pub tau: Option<f64>,
     /// f64 or f32 storage of the populations; default f64

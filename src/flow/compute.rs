@@ -22,9 +22,21 @@ use std::time::Instant;
 /// compressibility error on k is of this order (0.1 %).
 pub const DENSITY_SPAN: f64 = 1e-3;
 
-/// Default TRT relaxation time τ⁺: with Λ fixed k does not depend on it (tests/it/flow_lbm.rs),
-/// so it is chosen for the fewest iterations to a steady flux (docs/flow.md, "relaxation time").
-pub const TAU_TRT_DEFAULT: f64 = 1.5;
+/// Bounds of the automatic TRT viscosity (see [`auto_tau`]): τ⁺ between 0.52 and 1.
+pub const NU_AUTO_MIN: f64 = 0.02 / 3.0;
+pub const NU_AUTO_MAX: f64 = 0.5 / 3.0;
+
+/// The TRT relaxation time τ⁺ for the fewest iterations to a steady flux. With Λ fixed, k does
+/// not depend on τ⁺ (tests/it/flow_lbm.rs), so it is free to choose. Two slow modes compete: the
+/// flow in a pore of radius r settles in ~r²/(5.8 ν), while a compressible lattice evens out
+/// its pressure along the sample by diffusion at `c_s² k/(ν ε)`, in ~L² ν ε/(π² c_s² k). With
+/// the bundle-of-tubes pore radius `r = √(8k/ε)` the two balance at `ν ≈ 2.13 k/(L ε)` (lattice
+/// units, k from Carman–Kozeny): small, because packings are long and tight. Measured in
+/// docs/flow.md ("relaxation time"): 3–5× fewer iterations than τ⁺ = 1.
+pub fn auto_tau(k_lattice: f64, length_cells: f64, porosity: f64) -> f64 {
+    let nu = (2.13 * k_lattice / (length_cells * porosity)).clamp(NU_AUTO_MIN, NU_AUTO_MAX);
+    0.5 + 3.0 * nu
+}
 
 /// Default BGK relaxation time: Palabos's permeability tutorial's ω = 1.
 pub const TAU_BGK_DEFAULT: f64 = 1.0;
@@ -319,7 +331,7 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
     let nz = voxels.dims[2] as f64;
     let dp = DENSITY_SPAN * super::lbm::lattice::CS2;
     let collision = match req.solver.collision {
-        CollisionKind::Trt => Collision::trt(req.solver.tau.unwrap_or(TAU_TRT_DEFAULT)),
+        CollisionKind::Trt => Collision::trt(req.solver.tau.unwrap_or_else(|| auto_tau(k_ck / (dx_m * dx_m), nz, porosity))),
         CollisionKind::Bgk => Collision::Bgk {
             tau: req.solver.tau.unwrap_or(TAU_BGK_DEFAULT),
         },
@@ -345,6 +357,7 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
         tolerance: req.solver.tolerance.unwrap_or(preset.tolerance),
         max_iterations: req.solver.max_iterations.unwrap_or(preset.max_iterations),
         check_every: None,
+        ramp_z: Some((voxels.sample_z[0], voxels.sample_z[1])),
         drive,
     };
     let sample = Sample {

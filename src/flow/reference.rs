@@ -6,7 +6,11 @@
 //! divergence theorem with `F = (0, 0, z − c)`: `V(U ∩ {z < c}) = ∮ (z − c) n_z dA` over the
 //! union's surface below `c` — the cut face `z = c` adds nothing (F = 0 there) and neither do
 //! vertical cuts (the container wall, a box's sides: F·n = 0), so the same surface quadrature
-//! as the body's volume gives the cut volume, to second order. Overlaps between bodies (the
+//! as the body's volume gives the cut volume. A cut by `z = c` is second order (the integrand
+//! vanishes on the cut line); a vertical cut switches the integrand off along a line across the
+//! surface patches, which is first order in the patch size (r/8 at `Resolution::Fine`):
+//! −2 % of the cut part for planes through a sphere's centre (tests/it/flow_voxels.rs). Only
+//! bodies crossing the container wall or a box's sides see it. Overlaps between bodies (the
 //! DEM's contacts, ≲ 1 % of a diameter) are counted twice; that bias is below 1e-3 of the
 //! solid volume for the overlaps the DEM allows.
 

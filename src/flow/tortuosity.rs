@@ -12,8 +12,11 @@
 //! the packing's is the mean over all paths.
 //!
 //! Choices where the study is silent: the pixel lattice defaults to the slice spacing (an
-//! isotropic "CT" resolution); a path with no free point within the search radius on some
-//! slice (a closed section) is dropped and counted.
+//! isotropic "CT" resolution); "closest" is to within one pixel, and among the pixels that
+//! close the one nearest the path's previous point is taken (a path along a round silhouette
+//! otherwise hops around the rim between pixels of nearly equal distance, which lengthens it
+//! twofold in tests/it/flow_voxels.rs); a path with no free point within the search radius
+//! on some slice (a closed section) is dropped and counted.
 
 use super::bed::{Bed, CapsuleGrid};
 use super::section::Section;
@@ -81,14 +84,21 @@ impl Walker<'_> {
         self.section.inside_xy(x, y) && !self.grid.inside(&self.bed.capsules, [x, y, z])
     }
 
-    /// Closest free pixel to (x, y) on slice z (ring search; exact on the pixel lattice).
-    fn closest_free(&self, x: f64, y: f64, z: f64) -> Option<(f64, f64)> {
+    /// Closest free pixel to (x, y) on slice z (ring search on the pixel lattice). Pixels
+    /// within one pixel of the closest distance are equally close at the image's resolution;
+    /// among them the one nearest `prev` (the path's point on the slice above) is taken, so
+    /// that a path along a silhouette does not hop between pixels of nearly equal distance
+    /// on opposite sides (a round body seen from its axis is closest everywhere on its rim).
+    /// Without `prev`, or at equal distance to it, ties go to the smallest (d², a, b).
+    fn closest_free(&self, x: f64, y: f64, z: f64, prev: Option<(f64, f64)>) -> Option<(f64, f64)> {
         let h = self.pixel_m;
-        let mut best: Option<(i64, i64, i64)> = None; // (d², i, j)
+        let mut free: Vec<(i64, i64, i64)> = Vec::new(); // (d², a, b)
+        let mut d2_min: Option<i64> = None;
         for r in 1..=self.reach {
-            if let Some((d2, _, _)) = best {
-                // Ring r is at least r pixels away.
-                if r * r > d2 {
+            if let Some(m) = d2_min {
+                // Ring r is at least r pixels away: stop beyond the band of one pixel.
+                let band = (m as f64).sqrt() + 1.0;
+                if (r as f64) > band {
                     break;
                 }
             }
@@ -96,17 +106,30 @@ impl Walker<'_> {
             let rows = (-r..=r).flat_map(|a| [(a, -r), (a, r)]);
             let cols = (-r + 1..r).flat_map(|b| [(-r, b), (r, b)]);
             for (a, b) in rows.chain(cols) {
-                let d2 = a * a + b * b;
-                // Ties go to the smallest (d², a, b): the same point whatever the visiting order.
-                if best.is_some_and(|k| (d2, a, b) >= k) {
-                    continue;
-                }
                 if self.free(x + a as f64 * h, y + b as f64 * h, z) {
-                    best = Some((d2, a, b));
+                    let d2 = a * a + b * b;
+                    free.push((d2, a, b));
+                    d2_min = Some(d2_min.map_or(d2, |m| m.min(d2)));
                 }
             }
         }
-        best.map(|(_, i, j)| (x + i as f64 * h, y + j as f64 * h))
+        let m = d2_min?;
+        let band = ((m as f64).sqrt() + 1.0).powi(2);
+        let to_prev = |a: i64, b: i64| match prev {
+            Some((px, py)) => {
+                let (dx, dy) = ((x + a as f64 * h - px) / h, (y + b as f64 * h - py) / h);
+                dx * dx + dy * dy
+            }
+            None => 0.0,
+        };
+        free.iter()
+            .filter(|(d2, _, _)| (*d2 as f64) <= band + 1e-9)
+            .min_by(|p, q| {
+                to_prev(p.1, p.2)
+                    .total_cmp(&to_prev(q.1, q.2))
+                    .then((p.0, p.1, p.2).cmp(&(q.0, q.1, q.2)))
+            })
+            .map(|&(_, i, j)| (x + i as f64 * h, y + j as f64 * h))
     }
 
     /// One path from grid point (gx, gy): its length over its straight distance, and its turn
@@ -121,7 +144,8 @@ impl Walker<'_> {
                 (gx, gy)
             } else {
                 blocked += 1;
-                let (mut px, mut py) = self.closest_free(gx, gy, z)?;
+                let last = points.last().map(|p: &[f64; 3]| (p[0], p[1]));
+                let (mut px, mut py) = self.closest_free(gx, gy, z, last)?;
                 let line = (px - gx, py - gy);
                 if let Some((lx, ly)) = prev_line {
                     let (n0, n1) = (
@@ -134,7 +158,7 @@ impl Walker<'_> {
                         (px, py) = if self.free(mx, my, z) {
                             (mx, my)
                         } else {
-                            self.closest_free(mx, my, z)?
+                            self.closest_free(mx, my, z, last)?
                         };
                     }
                 }

@@ -101,6 +101,7 @@ pub fn run_array(
         tolerance,
         max_iterations: 200_000,
         check_every: Some(((n * n) as u64 / 8).max(50)),
+        ramp_z: None,
         // Small enough that the flow is creeping (lattice Re ≪ 1) and compressibility negligible.
         drive: Drive::Force { g: 1e-6 },
     };

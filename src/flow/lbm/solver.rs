@@ -54,6 +54,8 @@ pub struct LbmSettings {
     /// Iterations between convergence checks (None: about one sound crossing of the lattice
     /// along z, `nz·√3`, at least 50).
     pub check_every: Option<u64>,
+    /// Planes `[z0, z1)` over which the starting pressure falls (None: the whole lattice).
+    pub ramp_z: Option<(usize, usize)>,
     pub drive: Drive,
 }
 
@@ -210,22 +212,55 @@ fn step<T: Real, const FORCE: bool>(
     k: &Kernel<T>,
     fixes: &[LinkFix<T>],
 ) -> f64 {
+    let wide = simd_available();
     let sums: Vec<f64> = next
         .par_chunks_mut(BLOCK_LEN * BLOCKS_PER_TASK)
         .enumerate()
         .map(|(t, out)| {
-            let mut sum = 0.0;
-            let mut f = [T::ZERO; BLOCK_LEN];
-            for (kb, ob) in out.chunks_mut(BLOCK_LEN).enumerate() {
-                let b = t * BLOCKS_PER_TASK + kb;
-                gather(nodes, post, b, &mut f, fixes);
-                let valid = nodes.n.saturating_sub(b * LANES).min(LANES);
-                sum += collide_block::<T, FORCE>(&f, ob, k, valid);
+            if wide {
+                // SAFETY: the CPU has AVX2 and FMA (checked at run time by simd_available).
+                #[cfg(target_arch = "x86_64")]
+                return unsafe { task_avx2::<T, FORCE>(nodes, post, out, t, k, fixes) };
             }
-            sum
+            task::<T, FORCE>(nodes, post, out, t, k, fixes)
         })
         .collect();
     sums.iter().sum()
+}
+
+/// Whether the AVX2 + FMA build of the kernel can run here.
+fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// One work item: blocks `t·BLOCKS_PER_TASK ..` written into `out`.
+#[inline(always)]
+fn task<T: Real, const FORCE: bool>(nodes: &Nodes, post: &[T], out: &mut [T], t: usize, k: &Kernel<T>, fixes: &[LinkFix<T>]) -> f64 {
+    let mut sum = 0.0;
+    let mut f = [T::ZERO; BLOCK_LEN];
+    for (kb, ob) in out.chunks_mut(BLOCK_LEN).enumerate() {
+        let b = t * BLOCKS_PER_TASK + kb;
+        gather(nodes, post, b, &mut f, fixes);
+        let valid = nodes.n.saturating_sub(b * LANES).min(LANES);
+        sum += collide_block::<T, FORCE>(&f, ob, k, valid);
+    }
+    sum
+}
+
+/// [`task`] compiled for AVX2 and FMA (4 doubles or 8 floats a lane sweep; the portable build
+/// targets SSE2). The same arithmetic in the same order: FMA contraction is not applied by the
+/// compiler to Rust float code, so results match the portable build bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn task_avx2<T: Real, const FORCE: bool>(nodes: &Nodes, post: &[T], out: &mut [T], t: usize, k: &Kernel<T>, fixes: &[LinkFix<T>]) -> f64 {
+    task::<T, FORCE>(nodes, post, out, t, k, fixes)
 }
 
 /// Pulls block `b`'s populations into `f` (streaming with bounce-back built into the table)
@@ -329,14 +364,18 @@ fn run<T: Real>(
         .check_every
         .unwrap_or_else(|| default_check_every(nz))
         .max(1);
-    // Start at rest on the linear pressure profile between the faces (Palabos does the same).
+    // Start at rest with the pressure falling linearly over `ramp_z` and flat outside it: the
+    // steady profile of a uniform sample between free-fluid buffers. A compressible lattice
+    // redistributes pressure by diffusion at `c_s² k/ν`, slowly where k is small, so the
+    // closer the start, the fewer the iterations.
     let (rho_in, rho_out) = match &s.drive {
         Drive::Velocity { dp_guess, .. } => (1.0 + dp_guess / CS2, 1.0),
         d => face_densities(d),
     };
+    let (r0, r1) = s.ramp_z.unwrap_or((0, nz));
     let mut a = vec![T::ZERO; nodes.slots()];
     for z in 0..nz {
-        let t = (z as f64 + 0.5) / nz as f64;
+        let t = ((z as f64 + 0.5 - r0 as f64) / (r1 as f64 - r0 as f64).max(1.0)).clamp(0.0, 1.0);
         let rho_bar = (rho_in - 1.0) * (1.0 - t) + (rho_out - 1.0) * t;
         for n in nodes.plane_start[z] as usize..nodes.plane_start[z + 1] as usize {
             for i in 0..Q {

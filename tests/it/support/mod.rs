@@ -1,5 +1,7 @@
 //! Shared helpers of the integration tests.
 
+pub mod flow;
+
 use std::process::Command;
 
 /// Makes a Python module available to the independent-reader checks: imports it, and where
