@@ -4,6 +4,7 @@
 //!   shape ──► slice ──► thermal ──► compensate
 //!     │                    │
 //!     └──────────────► sinter ──► pack ──► verdict
+//!                                          └────► flow
 //!                 (thermal only when the packed print is uncompensated)
 //!   report ◄── every stage the goals reach, and the report needs them all
 //! ```
@@ -26,11 +27,12 @@ pub enum StageId {
     Sinter,
     Pack,
     Verdict,
+    Flow,
     Report,
 }
 
 impl StageId {
-    pub const ALL: [StageId; 8] = [
+    pub const ALL: [StageId; 9] = [
         StageId::Shape,
         StageId::Slice,
         StageId::Thermal,
@@ -38,6 +40,7 @@ impl StageId {
         StageId::Sinter,
         StageId::Pack,
         StageId::Verdict,
+        StageId::Flow,
         StageId::Report,
     ];
 
@@ -50,6 +53,7 @@ impl StageId {
             StageId::Sinter => "sinter",
             StageId::Pack => "pack",
             StageId::Verdict => "verdict",
+            StageId::Flow => "flow",
             StageId::Report => "report",
         }
     }
@@ -70,7 +74,9 @@ impl StageId {
             }
             StageId::Pack => vec![StageId::Sinter],
             StageId::Verdict => vec![StageId::Pack],
-            // The report shows everything the scene can produce.
+            StageId::Flow => vec![StageId::Pack],
+            // The report shows everything the scene can produce; the flow (minutes beyond the
+            // fast preset) only when the scene asks for the permeability.
             StageId::Report => {
                 let mut all = vec![
                     StageId::Shape,
@@ -82,6 +88,9 @@ impl StageId {
                     all.extend([StageId::Sinter, StageId::Pack]);
                     if scene.verdict.design_load_kpa.is_some() {
                         all.push(StageId::Verdict);
+                    }
+                    if scene.goals.contains(&Goal::Permeability) {
+                        all.push(StageId::Flow);
                     }
                 }
                 all
@@ -105,6 +114,7 @@ pub fn stage_of(goal: Goal) -> StageId {
         Goal::CompensatedStl => StageId::Compensate,
         Goal::Packing => StageId::Pack,
         Goal::Verdict => StageId::Verdict,
+        Goal::Permeability => StageId::Flow,
         Goal::Report => StageId::Report,
     }
 }
@@ -154,7 +164,18 @@ mod tests {
             plan(&scene("\"verdict\"", "[packing]\ncompensated = false\n")),
             vec![Shape, Slice, Thermal, Sinter, Pack, Verdict]
         );
-        assert_eq!(plan(&scene("\"report\"", "")), StageId::ALL.to_vec());
+        assert_eq!(
+            plan(&scene("\"permeability\"", "")),
+            vec![Shape, Sinter, Pack, Flow]
+        );
+        // The report leaves the flow out unless the permeability is asked for.
+        let all_but_flow: Vec<StageId> =
+            StageId::ALL.iter().copied().filter(|s| *s != Flow).collect();
+        assert_eq!(plan(&scene("\"report\"", "")), all_but_flow);
+        assert_eq!(
+            plan(&scene("\"report\", \"permeability\"", "")),
+            StageId::ALL.to_vec()
+        );
         assert_eq!(plan(&scene("\"gcode\", \"stl\"", "")), vec![Shape, Slice]);
     }
 

@@ -1,7 +1,7 @@
 //! Fidelity presets: one word that sets every stage's speed/accuracy knob coherently.
 //!
 //! The numbers behind each choice are the measured tables of the stages
-//! (docs/geometry-resolution.md, docs/slicer.md, docs/thermal.md, docs/dem.md).
+//! (docs/geometry-resolution.md, docs/slicer.md, docs/thermal.md, docs/dem.md, docs/flow.md).
 
 use super::scene::Fidelity;
 use crate::geometry::Resolution;
@@ -17,6 +17,8 @@ pub struct Preset {
     pub thermal: thermal::Fidelity,
     /// DEM and packing size (the bridge's preset).
     pub dem: crate::dem::Fidelity,
+    /// Flow: cells per smallest capsule diameter and flux tolerance (`flow::presets`).
+    pub flow: crate::dem::Fidelity,
     /// One sentence on what the preset trades.
     pub trade: &'static str,
 }
@@ -29,21 +31,24 @@ impl Preset {
                 geometry: Resolution::Coarse,
                 thermal: thermal::Fidelity::Empirical,
                 dem: crate::dem::Fidelity::Fast,
-                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), empirical shrinkage table (no sintering kinetics), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling)",
+                flow: crate::dem::Fidelity::Fast,
+                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), empirical shrinkage table (no sintering kinetics), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling), flow at 4 cells per capsule diameter to a flux tolerance of 1e-3",
             },
             Fidelity::Standard => Preset {
                 fidelity: f,
                 geometry: Resolution::Standard,
                 thermal: thermal::Fidelity::Kinetic,
                 dem: crate::dem::Fidelity::Standard,
-                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20)",
+                flow: crate::dem::Fidelity::Standard,
+                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20), flow at 8 cells per capsule diameter to 1e-4",
             },
             Fidelity::Paper => Preset {
                 fidelity: f,
                 geometry: Resolution::Fine,
                 thermal: thermal::Fidelity::Kinetic,
                 dem: crate::dem::Fidelity::Paper,
-                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt)",
+                flow: crate::dem::Fidelity::Paper,
+                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt), flow at 30 cells per capsule diameter to 1e-5",
             },
         }
     }

@@ -52,6 +52,7 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
         ("sinter", out.sinter.as_ref().map(|c| c.hash.clone())),
         ("pack", out.pack.as_ref().map(|c| c.hash.clone())),
         ("verdict", out.verdict.as_ref().map(|c| c.hash.clone())),
+        ("flow", out.flow.as_ref().map(|c| c.hash.clone())),
     ]
     .into_iter()
     .filter_map(|(k, v)| v.map(|v| (k, v)))
@@ -197,6 +198,9 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
             }
             sections.push(sec);
         }
+        if let Some(f) = &out.flow {
+            sections.push(flow_section(&f.value, &f.dir));
+        }
         let page = Page {
             title: "aggfab report".into(),
             subtitle: format!("{} — from design to verdict", scene.origin),
@@ -212,4 +216,36 @@ pub fn report_stage(runner: &mut Runner<'_>, out: &Outputs) -> Result<Cached<Rep
         serde_json::json!({ "sections": done.value.sections }),
     );
     Ok(done)
+}
+
+/// The flow section: k against Carman–Kozeny in one line, the figures, the velocity slice.
+fn flow_section(f: &super::stages::FlowStageResult, dir: &std::path::Path) -> Section {
+    let r = &f.result;
+    let mut sec = Section::new("Flow through the packing");
+    if let (Some(k), Some(ratio)) = (r.permeability_m2, r.carman_kozeny_ratio) {
+        sec = sec.push(Block::Paragraph(format!(
+            "Permeability k = {k:.3e} m² ({:.1} darcy) by lattice Boltzmann against {:.3e} m² by Carman–Kozeny at the same porosity and sphericity (Ψ {:.3}, d_eq {:.2} mm): ratio {ratio:.2}.",
+            r.permeability_darcy.unwrap_or(f64::NAN),
+            r.permeability_carman_kozeny_m2,
+            r.sphericity,
+            r.equivalent_diameter_mm
+        )));
+    }
+    let run = r.flow.as_ref();
+    sec = sec.push(kv(&[
+        ("section", r.section.description.clone()),
+        ("note", r.section.note.clone().unwrap_or_else(|| "—".into())),
+        ("cells", format!("{} of {:.3} mm ({:.1} per smallest capsule diameter), {} fluid nodes", r.grid.dims.map(|d| d.to_string()).join(" × "), r.dx_mm, r.grid.cells_per_dp, r.fluid_nodes)),
+        ("porosity (voxels / capsules)", format!("{:.4} / {:.4}", r.porosity, r.porosity_reference)),
+        ("tortuosity: study's paths (± SD, paths)", format!("{:.3} ± {:.3} ({} paths)", r.tortuosity_geometric, r.paths.sd, r.paths.paths)),
+        ("tortuosity: shortest pore path / hydraulic <|u|>/<u_z>", format!("{:.3} / {}", r.tortuosity_shortest, r.tortuosity_hydraulic.map_or("—".into(), |t| format!("{t:.3}")))),
+        ("tortuosity correlation 1 − 1.5 ln ε (SPEC §4b)", format!("{:.3}", r.tortuosity_correlation)),
+        ("pressure drop at the study's velocity", run.map_or("—".into(), |f| format!("{:.3} Pa over {:.1} mm at {:.1} mm/s (Re {:.2} on d_eq)", f.pressure_drop_pa, r.section.height_mm, f.superficial_velocity_m_s * 1e3, f.reynolds_particle))),
+        ("solver", run.map_or("—".into(), |f| format!("{} {} (Λ {:.4}), {} iterations to a flux residual {:.1e} < {:.0e}, {:.1} MLUPS on {} threads", f.run.solver, f.run.collision.name(), f.run.magic, f.run.iterations, f.run.residual, f.run.tolerance, f.run.mlups, f.run.threads))),
+        ("flow wall time", format!("{:.1} s", r.wall_s)),
+    ]));
+    if let Some(svg) = f.slice_svg.as_deref().and_then(|n| read_svg(dir, n)) {
+        sec = sec.push(Block::Figure { svg, caption: "Velocity magnitude on the section's mid-plane (flow along +z).".into() });
+    }
+    sec
 }

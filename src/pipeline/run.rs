@@ -39,6 +39,10 @@ pub struct RunSummary {
     pub outputs: BTreeMap<String, PathBuf>,
     /// Key figures of each stage.
     pub figures: BTreeMap<String, serde_json::Value>,
+    /// The flow figures (porosity, tortuosities, permeability against Carman–Kozeny, the
+    /// lattice's size and speed) when the scene asks for the permeability.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flow: Option<serde_json::Value>,
     pub wall_s: f64,
 }
 
@@ -73,6 +77,7 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<RunSummary> {
             stages_reused: Vec::new(),
             outputs: BTreeMap::new(),
             figures: BTreeMap::new(),
+            flow: None,
             wall_s: 0.0,
         },
     };

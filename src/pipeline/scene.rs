@@ -27,18 +27,21 @@ pub enum Goal {
     Packing,
     /// The strength verdict of that packing under the design load.
     Verdict,
+    /// Porosity, tortuosity and lattice-Boltzmann permeability of that packing (SPEC §4b).
+    Permeability,
     /// One self-contained HTML page and a JSON summary of everything above.
     Report,
 }
 
 impl Goal {
-    pub const ALL: [Goal; 7] = [
+    pub const ALL: [Goal; 8] = [
         Goal::Stl,
         Goal::Gcode,
         Goal::Thermal,
         Goal::CompensatedStl,
         Goal::Packing,
         Goal::Verdict,
+        Goal::Permeability,
         Goal::Report,
     ];
 
@@ -50,6 +53,7 @@ impl Goal {
             Goal::CompensatedStl => "compensated_stl",
             Goal::Packing => "packing",
             Goal::Verdict => "verdict",
+            Goal::Permeability => "permeability",
             Goal::Report => "report",
         }
     }
@@ -194,6 +198,20 @@ pub struct VerdictSection {
     pub design_load_kpa: Option<f64>,
 }
 
+/// The flow through the packing (the `permeability` goal); the cell size and tolerance come
+/// from the scene's fidelity (`aggfab flow --fidelity`, docs/flow.md) unless `dx_mm` is given.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FlowSection {
+    /// Section heights `[z0, z1]`, mm, in the packing's frame (default: the bed less the
+    /// study's 30 mm at each end, or a quarter of a low bed).
+    pub section_mm: Option<[f64; 2]>,
+    /// Cell size, mm (default: the fidelity's cells per smallest capsule diameter).
+    pub dx_mm: Option<f64>,
+    /// Worker threads of the lattice Boltzmann solver (default: all cores).
+    pub threads: Option<usize>,
+}
+
 /// A whole scene as written in the file.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -210,6 +228,8 @@ pub struct SceneFile {
     pub packing: PackingSection,
     #[serde(default)]
     pub verdict: VerdictSection,
+    #[serde(default)]
+    pub flow: FlowSection,
 }
 
 /// A validated scene: goals parsed, paths resolved against the scene's directory.
@@ -224,6 +244,7 @@ pub struct Scene {
     pub furnace: FurnaceSection,
     pub packing: PackingSection,
     pub verdict: VerdictSection,
+    pub flow: FlowSection,
 }
 
 /// The embedded default scene: the study's printed tetrahedron through slicing, thermal
@@ -307,6 +328,7 @@ impl Scene {
             furnace,
             packing,
             verdict: file.verdict.clone(),
+            flow: file.flow.clone(),
         };
         scene.check(origin)?;
         Ok(scene)
@@ -349,7 +371,7 @@ impl Scene {
             if let Some(g) = self
                 .goals
                 .iter()
-                .find(|g| matches!(g, Goal::Packing | Goal::Verdict))
+                .find(|g| matches!(g, Goal::Packing | Goal::Verdict | Goal::Permeability))
             {
                 return Err(Error::input(
                     format!("{origin}: goals"),
@@ -400,6 +422,25 @@ impl Scene {
                 "set design_load_kpa, e.g. 500",
             ));
         }
+        if let Some(d) = self.flow.dx_mm {
+            crate::error::require_positive(&format!("{origin}: [flow] dx_mm"), d, "mm")?;
+        }
+        if let Some([z0, z1]) = self.flow.section_mm {
+            if !(z0.is_finite() && z1.is_finite() && z0 < z1) {
+                return Err(Error::input(
+                    format!("{origin}: [flow] section_mm"),
+                    format!("[{z0}, {z1}] is not an increasing pair of heights"),
+                    "give [z0, z1] in mm with z0 < z1, e.g. [30.0, 90.0]",
+                ));
+            }
+        }
+        if let Some(0) = self.flow.threads {
+            return Err(Error::input(
+                format!("{origin}: [flow] threads"),
+                "0 threads",
+                "give at least 1, or leave it out for all cores",
+            ));
+        }
         if let Some(0) = self.packing.count {
             return Err(Error::input(
                 format!("{origin}: [packing] count"),
@@ -424,6 +465,7 @@ mod tests {
             Goal::Thermal,
             Goal::CompensatedStl,
             Goal::Verdict,
+            Goal::Permeability,
         ] {
             assert!(s.goals.contains(&g), "{g}");
         }
@@ -462,6 +504,14 @@ mod tests {
                 "design_load_kpa",
             ),
             ("goals = []\n[part]\nshape = \"tetrahedron\"\n", "goal"),
+            (
+                "goals = [\"permeability\"]\n[part]\nshape = \"tetrahedron\"\n[flow]\ndx_mm = 0\n",
+                "[flow] dx_mm",
+            ),
+            (
+                "goals = [\"permeability\"]\n[part]\nshape = \"tetrahedron\"\n[flow]\nsection_mm = [40.0, 10.0]\n",
+                "[flow] section_mm",
+            ),
             (
                 "goals = [\"gcode\"]\nfidelity = \"ultra\"\n[part]\nshape = \"tetrahedron\"\n",
                 "fidelity",

@@ -66,6 +66,12 @@ fn each_goal_runs_only_its_stages_and_writes_only_its_outputs() {
             &["shape", "sinter", "pack", "verdict"],
             &["bodies_vtk", "contacts_vtk"],
         ),
+        // The flow needs the packing only.
+        (
+            "\"permeability\"",
+            &["shape", "sinter", "pack", "flow"],
+            &["flow", "velocity_slice"],
+        ),
     ];
     for (goals, stages, outputs) in cases {
         let scene = dir.path().join("scene.toml");

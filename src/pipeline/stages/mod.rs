@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 mod compensate;
+mod flow;
 mod pack;
 mod shape;
 mod sinter;
@@ -24,6 +25,8 @@ mod verdict;
 
 pub use compensate::CompensateResult;
 use compensate::compensate_stage;
+use flow::flow_stage;
+pub use flow::{FlowStageResult, flow_figures, flow_request};
 use pack::{pack_stage, scene_kind};
 pub use shape::ShapeResult;
 use shape::{print_frame, shape_stage};
@@ -64,6 +67,7 @@ pub struct Outputs {
     pub sinter: Option<Cached<SinterResult>>,
     pub pack: Option<Cached<Packed>>,
     pub verdict: Option<Cached<VerdictResult>>,
+    pub flow: Option<Cached<FlowStageResult>>,
     pub report: Option<Cached<ReportResult>>,
 }
 
@@ -95,6 +99,7 @@ pub fn execute(runner: &mut Runner<'_>, stages: &[StageId]) -> Result<Outputs> {
             StageId::Verdict => {
                 out.verdict = Some(verdict_stage(runner, need(&out.pack, "pack")?)?)
             }
+            StageId::Flow => out.flow = Some(flow_stage(runner, need(&out.pack, "pack")?)?),
             StageId::Report => out.report = Some(super::report::report_stage(runner, &out)?),
         }
     }
