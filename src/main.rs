@@ -38,6 +38,8 @@ enum Command {
     Validate(Box<cli::validate::ValidateArgs>),
     /// One particle under given contact loads: peak tensile stress, where, failure probability.
     Strength(Box<cli::strength::StrengthArgs>),
+    /// Porosity, tortuosity and lattice-Boltzmann permeability of a packing section (SPEC §4b).
+    Flow(Box<cli::flow::FlowArgs>),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Pack(args) => cli::pack::run(*args),
         Command::Validate(args) => cli::validate::run(*args),
         Command::Strength(args) => cli::strength::run(*args),
+        Command::Flow(args) => cli::flow::run(*args),
     });
     match outcome {
         Ok(Ok(())) => ExitCode::SUCCESS,

@@ -1,7 +1,7 @@
 //! Fidelity presets: one word that sets every stage's speed/accuracy knob coherently.
 //!
 //! The numbers behind each choice are the measured tables of the stages
-//! (docs/geometry-resolution.md, docs/slicer.md, docs/thermal.md, docs/dem.md).
+//! (docs/geometry-resolution.md, docs/slicer.md, docs/thermal.md, docs/dem.md, docs/flow.md).
 
 use super::scene::Fidelity;
 use crate::geometry::Resolution;
@@ -20,6 +20,8 @@ pub struct Preset {
     pub dem: crate::dem::Fidelity,
     /// Particle stresses of the verdict: frame model, or FE for the worst (issue 12).
     pub strength: crate::dem_bridge::strength::StrengthModel,
+    /// Flow: cells per smallest capsule diameter and flux tolerance (`flow::presets`).
+    pub flow: crate::dem::Fidelity,
     /// One sentence on what the preset trades.
     pub trade: &'static str,
 }
@@ -33,7 +35,8 @@ impl Preset {
                 thermal: thermal::ShrinkageModel::Auto,
                 dem: crate::dem::Fidelity::Fast,
                 strength: crate::dem_bridge::strength::StrengthModel::Fast,
-                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), shrinkage model auto (the calibration table on its own program, no sintering kinetics; the master sintering curve on any other), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling), frame-model particle stresses",
+                flow: crate::dem::Fidelity::Fast,
+                trade: "fast: coarse geometry (metrics within 1e-4, mesh volume within ~1 %), shrinkage model auto (the calibration table on its own program, no sintering kinetics; the master sintering curve on any other), DEM fast preset (4 L cylinder filled to 1 D, dt = tcol/10, short settling), frame-model particle stresses, flow at 4 cells per capsule diameter to a flux tolerance of 1e-3",
             },
             Fidelity::Standard => Preset {
                 fidelity: f,
@@ -41,7 +44,8 @@ impl Preset {
                 thermal: thermal::ShrinkageModel::Kinetic,
                 dem: crate::dem::Fidelity::Standard,
                 strength: crate::dem_bridge::strength::StrengthModel::Fast,
-                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20), frame-model particle stresses",
+                flow: crate::dem::Fidelity::Standard,
+                trade: "standard: standard geometry (metrics within 1e-5, mesh volume within ~0.7 %), master-sintering-curve shrinkage over the program, DEM standard preset (6 L cylinder filled to 1.5 D, dt = tcol/20), frame-model particle stresses, flow at 8 cells per capsule diameter to 1e-4",
             },
             Fidelity::Paper => Preset {
                 fidelity: f,
@@ -49,7 +53,8 @@ impl Preset {
                 thermal: thermal::ShrinkageModel::Kinetic,
                 dem: crate::dem::Fidelity::Paper,
                 strength: crate::dem_bridge::strength::StrengthModel::Paper,
-                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt), FE stresses of the 10 worst particles",
+                flow: crate::dem::Fidelity::Paper,
+                trade: "paper: fine geometry (metrics within 1e-6, mesh volume within ~0.2 %), master-sintering-curve shrinkage, DEM at the study's size and time step (10 L cylinder filled to 2 D, SPEC dt), FE stresses of the 10 worst particles, flow at 30 cells per capsule diameter to 1e-5",
             },
         }
     }
