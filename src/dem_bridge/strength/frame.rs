@@ -48,38 +48,26 @@ pub struct Frame {
     pub clamp_reaction_n: f64,
 }
 
-/// Closest points of segments `p1–q1` and `p2–q2`: parameters `(s, t)` (Ericson, *Real-Time
-/// Collision Detection*, 2005, §5.1.9).
+/// Closest points of segments `p1–q1` and `p2–q2`: parameters `(s, t)`, the DEM's
+/// [`crate::dem::segment::closest_parameters`] (Ericson 2005, §5.1.9) except for parallel
+/// segments, where the frame takes the middle of the first (`s = ½`, then the nearest `t`): a
+/// joint between parallel rods is placed at their overlap's middle rather than at an end.
 pub fn closest_parameters(p1: &Vec3, q1: &Vec3, p2: &Vec3, q2: &Vec3) -> (f64, f64) {
-    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
-    let (a, e, f) = (d1.dot(&d1), d2.dot(&d2), d2.dot(&r));
-    let eps = 1e-18;
-    if a <= eps && e <= eps {
-        return (0.0, 0.0);
+    let (d1, d2) = (q1 - p1, q2 - p2);
+    let (a, e, b) = (d1.dot(&d1), d2.dot(&d2), d1.dot(&d2));
+    let parallel = a > 1e-18 && e > 1e-18 && a * e - b * b <= 1e-18 * a * e;
+    if !parallel {
+        return crate::dem::segment::closest_parameters(p1, &d1, p2, &d2);
     }
-    if a <= eps {
-        return (0.0, (f / e).clamp(0.0, 1.0));
-    }
-    let c = d1.dot(&r);
-    if e <= eps {
-        return ((-c / a).clamp(0.0, 1.0), 0.0);
-    }
-    let b = d1.dot(&d2);
-    let denom = a * e - b * b;
-    let mut s = if denom > eps * a * e {
-        ((b * f - c * e) / denom).clamp(0.0, 1.0)
-    } else {
-        0.5
-    };
-    let mut t = (b * s + f) / e;
+    let s = 0.5;
+    let t = (b * s + d2.dot(&(p1 - p2))) / e;
     if t < 0.0 {
-        t = 0.0;
-        s = (-c / a).clamp(0.0, 1.0);
+        (((-d1.dot(&(p1 - p2))) / a).clamp(0.0, 1.0), 0.0)
     } else if t > 1.0 {
-        t = 1.0;
-        s = ((b - c) / a).clamp(0.0, 1.0);
+        (((b - d1.dot(&(p1 - p2))) / a).clamp(0.0, 1.0), 1.0)
+    } else {
+        (s, t)
     }
-    (s, t)
 }
 
 fn point_on(c: &Capsule, t: f64) -> Vec3 {
