@@ -52,6 +52,19 @@ pub enum Phase {
     Done,
 }
 
+impl Phase {
+    /// The phase's word in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Insert => "insertion",
+            Phase::Settle => "settle",
+            Phase::Approach => "piston approach",
+            Phase::Hold => "piston hold",
+            Phase::Done => "finished",
+        }
+    }
+}
+
 /// The contact stiffness of a load phase, raised geometrically from the scene's to the load's
 /// over `duration_s` (a quasi-static change: the bed relaxes as it stiffens).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -601,7 +614,16 @@ impl SceneRun {
             if !self.advance_phase()? {
                 break;
             }
-            self.sim.step()?;
+            // A blow-up names the scene's phase: a settle's impacts and a piston's push have
+            // different cures.
+            self.sim.step().map_err(|e| match e {
+                Error::Numerical { what, problem, fix } => Error::Numerical {
+                    what: format!("{what}, {} phase", self.state.phase.name()),
+                    problem,
+                    fix,
+                },
+                e => e,
+            })?;
             self.state.body_steps += self.sim.n_bodies() as u64;
             self.sim.check_energy(0.02)?;
             if self.sim.steps() % CHECK_EVERY == 0 {
