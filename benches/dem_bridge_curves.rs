@@ -27,8 +27,8 @@
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::forces::DistributionType;
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, validate};
 use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, validate};
 use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
 use aggfab::geometry::{Resolution, Shape, ShapeKind, ShapeRequest, measure, resolve};
 use aggfab::report::plot::{Figure, Series, Style, render_svg};

@@ -38,7 +38,10 @@ fn env_list(key: &str, default: &str) -> Vec<f64> {
 }
 
 fn env_num(key: &str, default: f64) -> f64 {
-    std::env::var(key).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
+    std::env::var(key)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
 }
 
 fn loadavg() -> String {
@@ -92,22 +95,32 @@ fn append(out: &PathBuf, mode: &str, v: &serde_json::Value) {
 }
 
 fn sphericity(out: &PathBuf, count: usize, load: f64) {
-    println!("| shape | AR (L/dp) | Ψ | bodies | broken share (air) | broken share (powder bed) | 0.1 % load air / bed, kPa | 1 % load air, kPa | worst peak / averaged, MPa | DEM s | strength s |");
+    println!(
+        "| shape | AR (L/dp) | Ψ | bodies | broken share (air) | broken share (powder bed) | 0.1 % load air / bed, kPa | 1 % load air, kPa | worst peak / averaged, MPa | DEM s | strength s |"
+    );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let stars = env_list("STRENGTH_STAR_AR", "1.1,1.5,2,3,4,6,8,11");
     let tetrapods = env_list("STRENGTH_TETRAPOD_AR", "1.1,1.5,2,3,4.5,6");
     let jobs: Vec<(ShapeKind, f64, ShapeRequest)> = stars
         .iter()
         .map(|&a| (ShapeKind::Star, a, req(Some(a), Some(5.0), None, None)))
-        .chain(tetrapods.iter().map(|&a| (ShapeKind::Tetrapod, a, req(Some(a), None, Some(733.0), None))))
+        .chain(tetrapods.iter().map(|&a| {
+            (
+                ShapeKind::Tetrapod,
+                a,
+                req(Some(a), None, Some(733.0), None),
+            )
+        }))
         .collect();
     for (kind, ar, r) in jobs {
         let load_start = loadavg();
         let p = packed(kind, r, count);
         let analysis = analyse(&p.packing, p.sphericity);
         let opts = StrengthOptions::of(StrengthModel::Fast);
-        let (air, _) = judge(&p.packing, &analysis, load, &study_strength(), false, &opts).expect("judge");
-        let (bed, _) = judge(&p.packing, &analysis, load, &study_strength(), true, &opts).expect("judge");
+        let (air, _) =
+            judge(&p.packing, &analysis, load, &study_strength(), false, &opts).expect("judge");
+        let (bed, _) =
+            judge(&p.packing, &analysis, load, &study_strength(), true, &opts).expect("judge");
         let w = &air.worst_particles[0];
         let kpa = |x: Option<f64>| x.map_or("—".into(), |v| format!("{v:.0}"));
         println!(
@@ -138,11 +151,16 @@ fn sphericity(out: &PathBuf, count: usize, load: f64) {
 }
 
 fn models(out: &PathBuf, count: usize, load: f64, top_n: usize) {
-    println!("| shape | body | contacts | peak frame / FE, MPa | FE / frame | where: frame → FE | V_eff frame / FE, mm³ | 50 % breaking load frame / FE, kPa | FE / frame | frame s | FE s | FE DOFs |");
+    println!(
+        "| shape | body | contacts | peak frame / FE, MPa | FE / frame | where: frame → FE | V_eff frame / FE, mm³ | 50 % breaking load frame / FE, kPa | FE / frame | frame s | FE s | FE DOFs |"
+    );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let jobs = [
         (ShapeKind::Tetrapod, req(Some(4.5), None, Some(733.0), None)),
-        (ShapeKind::Tetrahedron, req(None, Some(3.0), None, Some(20.0))),
+        (
+            ShapeKind::Tetrahedron,
+            req(None, Some(3.0), None, Some(20.0)),
+        ),
         (ShapeKind::Star, req(Some(3.0), Some(5.0), None, None)),
         (ShapeKind::Dolos, req(None, None, Some(733.0), None)),
     ];
@@ -154,9 +172,16 @@ fn models(out: &PathBuf, count: usize, load: f64, top_n: usize) {
             fe_top_n: top_n,
             ..StrengthOptions::of(StrengthModel::Paper)
         };
-        let (v, detail) = judge(&p.packing, &analysis, load, &study_strength(), false, &opts).expect("judge");
+        let (v, detail) =
+            judge(&p.packing, &analysis, load, &study_strength(), false, &opts).expect("judge");
         let mut rows = Vec::new();
-        for b in detail.strength.bodies.iter().flatten().filter(|b| b.paper.is_some()) {
+        for b in detail
+            .strength
+            .bodies
+            .iter()
+            .flatten()
+            .filter(|b| b.paper.is_some())
+        {
             let fe = b.paper.as_ref().unwrap();
             // The load at which this particle breaks with probability ½: λ^m R = ln 2.
             let m = detail.material.weibull_modulus;
@@ -197,7 +222,9 @@ fn models(out: &PathBuf, count: usize, load: f64, top_n: usize) {
 
 fn main() {
     // `cargo bench` passes --bench; nothing else is read from the command line.
-    let out = PathBuf::from(std::env::var("STRENGTH_OUT").unwrap_or_else(|_| "docs/figures/strength".into()));
+    let out = PathBuf::from(
+        std::env::var("STRENGTH_OUT").unwrap_or_else(|_| "docs/figures/strength".into()),
+    );
     let count = env_num("STRENGTH_COUNT", 60.0) as usize;
     let load = env_num("STRENGTH_LOAD_KPA", 700.0);
     let top_n = env_num("STRENGTH_TOP_N", 5.0) as usize;

@@ -7,8 +7,8 @@
 
 use aggfab::Result;
 use aggfab::geometry::Vec3;
-use aggfab::thermal::sintering::sweep::{self, largest_step};
 use aggfab::thermal::sintering::ShrinkageModel;
+use aggfab::thermal::sintering::sweep::{self, largest_step};
 use aggfab::thermal::{self, CuboidPose, FurnaceProgram, ThermalMaterial, calibration_parts, spec};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -36,17 +36,29 @@ fn main() -> Result<()> {
         by_dwell[id + 1].dwell_min / 60.0,
         by_peak.len() + by_dwell.len()
     );
-    let svg = sweep::render(&by_peak, &peaks, "Sintering peak sweep (1 h dwell, study program otherwise)", "sintering peak (°C)")?;
+    let svg = sweep::render(
+        &by_peak,
+        &peaks,
+        "Sintering peak sweep (1 h dwell, study program otherwise)",
+        "sintering peak (°C)",
+    )?;
     aggfab::output::write_bytes_atomic(&dir.join("thermal-peak-sweep.svg"), &[], svg.as_bytes())?;
     let hours: Vec<f64> = dwells.iter().map(|d| d / 60.0).collect();
-    let svg = sweep::render(&by_dwell, &hours, "Sintering dwell sweep (1600 °C, study program otherwise)", "dwell at the peak (h)")?;
+    let svg = sweep::render(
+        &by_dwell,
+        &hours,
+        "Sintering dwell sweep (1600 °C, study program otherwise)",
+        "dwell at the peak (h)",
+    )?;
     aggfab::output::write_bytes_atomic(&dir.join("thermal-dwell-sweep.svg"), &[], svg.as_bytes())?;
 
     // The four cuboids, sliced and predicted locally (the default model on the study program).
     let sp = sweep::structures_in(&m, &base, ShrinkageModel::Auto, 120.0)?;
     let strains = sp.strains();
     println!("## Calibration cuboids, local prediction vs SPEC §3\n");
-    println!("| cuboid | LD (%) | PD (%) | SPEC LD (%) | SPEC PD (%) | time (s) |\n|---|---|---|---|---|---|");
+    println!(
+        "| cuboid | LD (%) | PD (%) | SPEC LD (%) | SPEC PD (%) | time (s) |\n|---|---|---|---|---|---|"
+    );
     let solid_ld = combine(spec::PRESINTER_SOLID_LD_PCT, spec::SINTER_SOLID_LD_PCT);
     let solid_pd = combine(spec::PRESINTER_SOLID_PD_PCT, spec::SINTER_SOLID_PD_PCT);
     for full in [false, true] {

@@ -137,9 +137,13 @@ fn gcode_settings(path: &Path) -> Result<SliceSettings> {
 /// Checks that `regions` print `mesh` along `pd`: their extents match the rotated mesh's.
 fn check_gcode_matches(regions: &PrintRegions, mesh: &Mesh, pd: Vec3, gcode: &Path) -> Result<()> {
     let frame = thermal::distortion::PrintFrame::new(pd, regions.placement_mm)?;
-    let (lo, hi) = regions
-        .bounds_mm()
-        .ok_or_else(|| Error::input(gcode.display().to_string(), "prints nothing", "re-slice the part"))?;
+    let (lo, hi) = regions.bounds_mm().ok_or_else(|| {
+        Error::input(
+            gcode.display().to_string(),
+            "prints nothing",
+            "re-slice the part",
+        )
+    })?;
     let (mut mlo, mut mhi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
     for v in &mesh.vertices {
         let q = frame.to_bed(Vec3::from(*v));
@@ -260,7 +264,11 @@ pub fn run(args: CompensateArgs) -> Result<()> {
         ));
     }
     notes.extend(run.shrinkage.notes.iter().cloned());
-    let format = if ascii { StlFormat::Ascii } else { StlFormat::Binary };
+    let format = if ascii {
+        StlFormat::Ascii
+    } else {
+        StlFormat::Binary
+    };
     let (Some(regions), Some(printer)) = (regions, printer) else {
         // Uniform: SPEC §3's two factors from one structure's strains.
         let (compensated, report) = thermal::compensate::compensate(&mesh, &run.shrinkage, pd)?;
@@ -342,7 +350,14 @@ pub fn run(args: CompensateArgs) -> Result<()> {
     if args.json {
         return super::print_json(&out);
     }
-    print_boxes(&out.input, &out.output, &part.label, &r.boxes, mode, Some(r));
+    print_boxes(
+        &out.input,
+        &out.output,
+        &part.label,
+        &r.boxes,
+        mode,
+        Some(r),
+    );
     print_notes(&notes)
 }
 

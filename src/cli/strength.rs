@@ -14,7 +14,8 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 #[derive(Args)]
-#[command(after_help = "LOADS.json is a list of contact forces on the particle, in the frame `aggfab shape` builds \
+#[command(
+    after_help = "LOADS.json is a list of contact forces on the particle, in the frame `aggfab shape` builds \
 it in (mm, N): [{\"point_mm\": [x, y, z], \"force_n\": [fx, fy, fz]}, ...] (optional \"wall\": true for a steel \
 wall contact, for the Hertz check). A particle at rest is in equilibrium: a load set whose residual exceeds 5 % of \
 the applied forces is refused unless --inertia-relief balances it by the particle's inertia (the residual removed is \
@@ -22,7 +23,8 @@ reported either way).\n\
 fast: a frame of Timoshenko beams along the capsule axes (and the diametral-compression estimate for compact \
 bodies); paper: linear elasticity on a tetrahedral mesh (quadratic elements). docs/strength.md.\n\
 Examples:\n  aggfab strength --shape tetrapod --ar 4.5 --volume 733 --loads loads.json --json\n  \
-aggfab strength --shape star --ar 3 --dp 5 --loads loads.json --fidelity paper --vtk star.vtk")]
+aggfab strength --shape star --ar 3 --dp 5 --loads loads.json --fidelity paper --vtk star.vtk"
+)]
 pub struct StrengthArgs {
     /// sphere, tetrapod, dolos, tetrahedron, star, cross or custom
     #[arg(long, value_parser = super::parse_arg::<ShapeKind>)]
@@ -77,15 +79,30 @@ pub fn run(args: StrengthArgs) -> Result<()> {
     };
     let material = profile.material(args.powder_bed)?;
     let custom = args.body.custom()?;
-    let shape = geometry::resolve(args.shape, &args.body.request(), custom, Resolution::Standard)?;
+    let shape = geometry::resolve(
+        args.shape,
+        &args.body.request(),
+        custom,
+        Resolution::Standard,
+    )?;
     let loads = read_loads(&args.loads)?;
     let particle = Particle::measure(shape.capsules.clone(), Resolution::Standard);
     let origin = args.loads.display().to_string();
-    check_loads(&loads, &particle.centre_mm, particle.bounding_radius_mm(), &origin, args.inertia_relief)?;
+    check_loads(
+        &loads,
+        &particle.centre_mm,
+        particle.bounding_radius_mm(),
+        &origin,
+        args.inertia_relief,
+    )?;
     let mut fe: FeOptions = DEFAULT_FE;
     if let Some(c) = args.fe_cell_dp {
         if !(c > 0.0 && c <= 0.5) {
-            return Err(Error::input("--fe-cell-dp", format!("{c} is outside (0, 0.5]"), "give a cell of a few per diameter, e.g. 0.1667"));
+            return Err(Error::input(
+                "--fe-cell-dp",
+                format!("{c} is outside (0, 0.5]"),
+                "give a cell of a few per diameter, e.g. 0.1667",
+            ));
         }
         fe.cell_dp = c;
     }

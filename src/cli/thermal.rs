@@ -103,14 +103,30 @@ fn describe(args: &ThermalArgs) -> Result<DescribedPart> {
     if let Some(stl) = &args.part {
         let solid = aggfab::slicer::load_stl(stl)?;
         let label = stl.display().to_string();
-        return DescribedPart::sliced(solid.mesh, Vec::new(), pd, slice_settings(args.infill)?, &label);
+        return DescribedPart::sliced(
+            solid.mesh,
+            Vec::new(),
+            pd,
+            slice_settings(args.infill)?,
+            &label,
+        );
     }
     if let Some(kind) = args.shape {
         let custom = args.shape_flags.custom()?;
-        let (shape, _, mesh) =
-            geometry::make_shape(kind, &args.shape_flags.request(), custom, Resolution::Coarse)?;
+        let (shape, _, mesh) = geometry::make_shape(
+            kind,
+            &args.shape_flags.request(),
+            custom,
+            Resolution::Coarse,
+        )?;
         let d = Vec3::from(shape.pd);
-        return DescribedPart::sliced(mesh, shape.capsules, d, slice_settings(args.infill)?, kind.name());
+        return DescribedPart::sliced(
+            mesh,
+            shape.capsules,
+            d,
+            slice_settings(args.infill)?,
+            kind.name(),
+        );
     }
     if args.wall_mm.is_some() && args.infill.is_none() {
         return Err(Error::input(
@@ -222,7 +238,11 @@ pub fn run(args: ThermalArgs) -> Result<()> {
         return super::print_json(&summary);
     }
     print_summary(&summary);
-    for (flag, p) in [("csv", &args.csv), ("plot", &args.plot), ("overlay", &args.overlay)] {
+    for (flag, p) in [
+        ("csv", &args.csv),
+        ("plot", &args.plot),
+        ("overlay", &args.overlay),
+    ] {
         if let Some(p) = p {
             outln!("  wrote {} ({flag})", p.display());
         }
@@ -239,7 +259,10 @@ fn print_summary(s: &thermal::ThermalSummary) {
     );
     outln!("  shrinkage model: {}", s.shrinkage_model);
     outln!("  strains: {}", s.strain_model);
-    outln!("  mass loss (organic content {:.1} %):", s.organic_content_pct);
+    outln!(
+        "  mass loss (organic content {:.1} %):",
+        s.organic_content_pct
+    );
     for st in &s.mass_loss_stages {
         outln!(
             "    {:<45} {:6.2} %  (cumulative {:6.2} %)",
@@ -268,7 +291,9 @@ fn print_summary(s: &thermal::ThermalSummary) {
         d.limiting_index,
         d.at_temp_c
     );
-    outln!("  linear shrinkage per calibration structure at this part's weight:      LD            PD");
+    outln!(
+        "  linear shrinkage per calibration structure at this part's weight:      LD            PD"
+    );
     for st in &s.shrinkage_stages {
         outln!(
             "    {:<38}{} {:6.2} ± {:4.2} %  {:6.2} ± {:4.2} %",

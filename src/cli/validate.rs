@@ -3,9 +3,11 @@
 
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, Validation, validate};
 use aggfab::dem_bridge::strength::StrengthModel;
-use aggfab::dem_bridge::verdict::{StrengthOptions, StrengthProfile, WorstParticle, study_strength};
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, Validation, validate};
+use aggfab::dem_bridge::verdict::{
+    StrengthOptions, StrengthProfile, WorstParticle, study_strength,
+};
 use aggfab::dem_bridge::{export, plots};
 use aggfab::geometry::{self, Capsule, Resolution, ShapeKind};
 use aggfab::{Error, Result};
@@ -446,7 +448,8 @@ fn report(
         vd.allowed_broken_fraction,
         kpa(vd.load_at_0p1pct_broken_kpa),
         kpa(vd.load_at_1pct_broken_kpa),
-        vd.safety_factor.map_or("—".to_string(), |s| format!("{s:.2}")),
+        vd.safety_factor
+            .map_or("—".to_string(), |s| format!("{s:.2}")),
         vd.strength_model
     );
     for w in vd.worst_particles.iter().take(3) {
@@ -485,7 +488,11 @@ fn write_outputs(dir: &Path, v: &Validation, args: &ValidateArgs) -> Result<Vec<
         .write_worst_vtk(&p, &v.verdict, &strength_options(args))?;
     out.push(p.display().to_string());
     let p = dir.join("broken_fraction.svg");
-    aggfab::output::write_bytes_atomic(&p, &[], plots::broken_fraction_svg(&v.verdict)?.as_bytes())?;
+    aggfab::output::write_bytes_atomic(
+        &p,
+        &[],
+        plots::broken_fraction_svg(&v.verdict)?.as_bytes(),
+    )?;
     out.push(p.display().to_string());
     for (name, svg) in plots::figures(&v.packing, &v.analysis)? {
         let p = dir.join(format!("{name}.svg"));

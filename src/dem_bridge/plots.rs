@@ -127,8 +127,14 @@ pub fn broken_fraction_svg(v: &super::verdict::Verdict) -> Result<String> {
     let x: Vec<f64> = pts.iter().map(|p| p.load_kpa).collect();
     let y: Vec<f64> = pts.iter().map(|p| p.broken_fraction).collect();
     let (lo, hi) = (
-        y.iter().copied().fold(f64::INFINITY, f64::min).min(v.allowed_broken_fraction),
-        y.iter().copied().fold(0.0, f64::max).max(v.allowed_broken_fraction),
+        y.iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .min(v.allowed_broken_fraction),
+        y.iter()
+            .copied()
+            .fold(0.0, f64::max)
+            .max(v.allowed_broken_fraction),
     );
     let (x0, x1) = (
         x.first().copied().unwrap_or(0.0).min(v.design_load_kpa),
@@ -143,7 +149,12 @@ pub fn broken_fraction_svg(v: &super::verdict::Verdict) -> Result<String> {
         "expected share of particles broken",
     )
     .log_y()
-    .with(Series::new("Weibull, per-particle local stress", x, y, Style::Line))
+    .with(Series::new(
+        "Weibull, per-particle local stress",
+        x,
+        y,
+        Style::Line,
+    ))
     .with(Series::new(
         format!("design load {} kPa", v.design_load_kpa),
         vec![v.design_load_kpa, v.design_load_kpa],

@@ -198,7 +198,11 @@ pub fn judge(
     }
     let risks: Vec<f64> = selected
         .iter()
-        .map(|&i| strength.bodies[i].as_ref().map_or(0.0, |b| b.best().risk_of_rupture))
+        .map(|&i| {
+            strength.bodies[i]
+                .as_ref()
+                .map_or(0.0, |b| b.best().risk_of_rupture)
+        })
         .collect();
     let m = material.weibull_modulus;
     let broken = weibull::broken_fraction(&risks, m, 1.0);
@@ -216,10 +220,16 @@ pub fn judge(
     };
     worst.sort_by(|&a, &b| {
         let (ka, kb) = (key(a), key(b));
-        kb.0.total_cmp(&ka.0).then(kb.1.total_cmp(&ka.1)).then(a.cmp(&b))
+        kb.0.total_cmp(&ka.0)
+            .then(kb.1.total_cmp(&ka.1))
+            .then(a.cmp(&b))
     });
     worst.truncate(WORST_LISTED);
-    let shape_of = |i: usize| packing.templates[packing.bodies[i].template as usize].name.clone();
+    let shape_of = |i: usize| {
+        packing.templates[packing.bodies[i].template as usize]
+            .name
+            .clone()
+    };
     let worst_particles = worst
         .iter()
         .map(|&i| {
@@ -249,7 +259,9 @@ pub fn judge(
         .iter()
         .filter_map(|&i| strength.bodies[i].as_ref().map(|b| b.best()))
         .collect();
-    let ring = |s: &super::strength::ParticleStrength| s.hertz.map_or(0.0, |h| h.max_ring_tensile_stress_mpa);
+    let ring = |s: &super::strength::ParticleStrength| {
+        s.hertz.map_or(0.0, |h| h.max_ring_tensile_stress_mpa)
+    };
     let mut imbalance: Vec<f64> = analysed.iter().map(|s| s.imbalance).collect();
     imbalance.sort_by(f64::total_cmp);
     // The old averaged-stress figures, over the loaded (≥ 2 contacts) analysed bodies.
@@ -291,11 +303,19 @@ pub fn judge(
         assumption: format!(
             "{load_model}; stresses linear in the loads, so the broken share at λ × the design load uses the risks λ^m R of one solve per particle; {model_text}; expected broken share over the {} {} bodies (bodies without contacts count as unbroken); contact damage (Hertz) and the averaged stress are reported, not judged",
             selected.len(),
-            if analysis.stress_region == "core" { "core" } else { "packed" }
+            if analysis.stress_region == "core" {
+                "core"
+            } else {
+                "packed"
+            }
         ),
         load_model,
         strength_model: opts.model.name().into(),
-        fe_top_n: if opts.model == StrengthModel::Paper { opts.fe_top_n } else { 0 },
+        fe_top_n: if opts.model == StrengthModel::Paper {
+            opts.fe_top_n
+        } else {
+            0
+        },
         material,
         strength_source: profile.strength_source.clone(),
         powder_bed,
@@ -306,7 +326,10 @@ pub fn judge(
         load_at_1pct_broken_kpa: l1,
         safety_factor: l01.map(|l| l / design_load_kpa),
         particles_analysed: selected.len(),
-        particles_without_contacts: selected.iter().filter(|&&i| strength.bodies[i].is_none()).count(),
+        particles_without_contacts: selected
+            .iter()
+            .filter(|&&i| strength.bodies[i].is_none())
+            .count(),
         stress_region: analysis.stress_region.into(),
         worst_particles,
         broken_fraction_curve: weibull::curve(&risks, m, design_load_kpa, 40),
@@ -335,8 +358,20 @@ pub fn judge(
 
 impl Detail {
     /// Writes the stress fields of the verdict's worst particles (VTK).
-    pub fn write_worst_vtk(&self, path: &std::path::Path, verdict: &Verdict, opts: &StrengthOptions) -> Result<()> {
+    pub fn write_worst_vtk(
+        &self,
+        path: &std::path::Path,
+        verdict: &Verdict,
+        opts: &StrengthOptions,
+    ) -> Result<()> {
         let bodies: Vec<usize> = verdict.worst_particles.iter().map(|w| w.body).collect();
-        super::strength::vtk::write_worst_vtk(path, &bodies, &self.loads, &self.strength, &self.material, &opts.fe)
+        super::strength::vtk::write_worst_vtk(
+            path,
+            &bodies,
+            &self.loads,
+            &self.strength,
+            &self.material,
+            &opts.fe,
+        )
     }
 }

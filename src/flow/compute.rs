@@ -333,10 +333,12 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
     let collision = match req.solver.collision {
         // A body force leaves the pressure uniform: no pressure diffusion to wait for, only
         // the viscous settling, which the largest viscosity of the range makes fastest.
-        CollisionKind::Trt => Collision::trt(req.solver.tau.unwrap_or_else(|| match req.solver.drive {
-            DriveKind::Force => 0.5 + 3.0 * NU_AUTO_MAX,
-            _ => auto_tau(k_ck / (dx_m * dx_m), nz, porosity),
-        })),
+        CollisionKind::Trt => {
+            Collision::trt(req.solver.tau.unwrap_or_else(|| match req.solver.drive {
+                DriveKind::Force => 0.5 + 3.0 * NU_AUTO_MAX,
+                _ => auto_tau(k_ck / (dx_m * dx_m), nz, porosity),
+            }))
+        }
         CollisionKind::Bgk => Collision::Bgk {
             tau: req.solver.tau.unwrap_or(TAU_BGK_DEFAULT),
         },

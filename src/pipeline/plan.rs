@@ -169,8 +169,11 @@ mod tests {
             vec![Shape, Sinter, Pack, Flow]
         );
         // The report leaves the flow out unless the permeability is asked for.
-        let all_but_flow: Vec<StageId> =
-            StageId::ALL.iter().copied().filter(|s| *s != Flow).collect();
+        let all_but_flow: Vec<StageId> = StageId::ALL
+            .iter()
+            .copied()
+            .filter(|s| *s != Flow)
+            .collect();
         assert_eq!(plan(&scene("\"report\"", "")), all_but_flow);
         assert_eq!(
             plan(&scene("\"report\", \"permeability\"", "")),

@@ -314,7 +314,10 @@ fn flow_section(f: &super::stages::FlowStageResult, dir: &std::path::Path) -> Se
         ("flow wall time", format!("{:.1} s", r.wall_s)),
     ]));
     if let Some(svg) = f.slice_svg.as_deref().and_then(|n| read_svg(dir, n)) {
-        sec = sec.push(Block::Figure { svg, caption: "Velocity magnitude on the section's mid-plane (flow along +z).".into() });
+        sec = sec.push(Block::Figure {
+            svg,
+            caption: "Velocity magnitude on the section's mid-plane (flow along +z).".into(),
+        });
     }
     sec
 }

@@ -144,8 +144,7 @@ pub fn write_gcode(
                 fixed(&mut b, l.height_mm, 4);
                 b.push(b'\n');
                 b.extend_from_slice(
-                    super::regions::PrintRegions::gcode_layer_lines(l, s.infill_density)
-                        .as_bytes(),
+                    super::regions::PrintRegions::gcode_layer_lines(l, s.infill_density).as_bytes(),
                 );
                 b.extend_from_slice(b"G92 E0\nG1 Z");
                 e = 0.0;

@@ -249,7 +249,10 @@ fn parse_after_header<'a>(
             height = Some(num(v, n)?);
         } else if let Some(j) = line.strip_prefix(REGION_MARKER) {
             let (Some(top), Some(h)) = (z, height) else {
-                return Err(corrupt(n, "a region before its layer's ;Z: and ;HEIGHT:".into()));
+                return Err(corrupt(
+                    n,
+                    "a region before its layer's ;Z: and ;HEIGHT:".into(),
+                ));
             };
             let r: Region = serde_json::from_str(j).map_err(|e| corrupt(n, e.to_string()))?;
             let ok = (0.0..=1.0).contains(&r.infill_density)
@@ -259,7 +262,9 @@ fn parse_after_header<'a>(
             if !ok {
                 return Err(corrupt(n, "density, share or outline out of range".into()));
             }
-            let same = layers.last().is_some_and(|l| (l.z_top_mm - top).abs() < 1e-9);
+            let same = layers
+                .last()
+                .is_some_and(|l| (l.z_top_mm - top).abs() < 1e-9);
             if !same {
                 layers.push(RegionLayer {
                     index: layer_changes.saturating_sub(1),

@@ -65,7 +65,10 @@ fn island_samples(isl: &super::polygon::Island, z: f64, surface: &TriMesh) -> Ve
             let p = [lo[0] + (i as f64 + 0.5) * hx, lo[1] + (j as f64 + 0.5) * hy];
             if isl.contains(p) {
                 let r = surface.distance_to_local_point(PVec::new(p[0], p[1], z), false);
-                out.push(Sample { p: [p[0], p[1], z], r });
+                out.push(Sample {
+                    p: [p[0], p[1], z],
+                    r,
+                });
             }
         }
     }
@@ -88,7 +91,9 @@ pub fn measure_infilled_walls(tp: &mut Toolpaths, layers: &Layers, mesh: &Mesh) 
         .map(|v| PVec::new(v[0], v[1], v[2]))
         .collect();
     let surface = TriMesh::new(verts, mesh.triangles.clone()).map_err(|e| {
-        Error::Internal(format!("the part's surface cannot be indexed for distances: {e}"))
+        Error::Internal(format!(
+            "the part's surface cannot be indexed for distances: {e}"
+        ))
     })?;
     // Every island's samples (ball centres), per layer.
     let per_layer: Vec<Vec<Vec<Sample>>> = layers

@@ -43,7 +43,9 @@ pub fn merge_classes(mut walls: Vec<WallClass>) -> Vec<WallClass> {
     let mut out: Vec<(f64, WallClass)> = Vec::new(); // (group's thinnest, merged class)
     for w in walls {
         match out.last_mut() {
-            Some((lo, g)) if g.infilled == w.infilled && w.thickness_mm <= *lo * CLASS_MERGE_RATIO => {
+            Some((lo, g))
+                if g.infilled == w.infilled && w.thickness_mm <= *lo * CLASS_MERGE_RATIO =>
+            {
                 let v = g.volume_fraction + w.volume_fraction;
                 g.thickness_mm =
                     (g.thickness_mm * g.volume_fraction + w.thickness_mm * w.volume_fraction) / v;
@@ -58,7 +60,9 @@ pub fn merge_classes(mut walls: Vec<WallClass>) -> Vec<WallClass> {
 impl Printer {
     /// Slices `mesh` (part frame): rotated so that PD is +z, placed on the bed, sliced.
     pub fn print(&self, mesh: &Mesh, label: &str) -> Result<Print> {
-        let u = Vec3::from(crate::geometry::shape::unit_pd([self.pd.x, self.pd.y, self.pd.z])?);
+        let u = Vec3::from(crate::geometry::shape::unit_pd([
+            self.pd.x, self.pd.y, self.pd.z,
+        ])?);
         let rot = if (u - Vec3::z()).norm() < 1e-12 {
             nalgebra::Matrix3::identity()
         } else {

@@ -86,8 +86,14 @@ impl Raster {
             if area.abs() < 1e-18 {
                 continue;
             }
-            let (umin, umax) = (uv.iter().map(|a| a[0]).fold(f64::INFINITY, f64::min), uv.iter().map(|a| a[0]).fold(f64::NEG_INFINITY, f64::max));
-            let (vmin, vmax) = (uv.iter().map(|a| a[1]).fold(f64::INFINITY, f64::min), uv.iter().map(|a| a[1]).fold(f64::NEG_INFINITY, f64::max));
+            let (umin, umax) = (
+                uv.iter().map(|a| a[0]).fold(f64::INFINITY, f64::min),
+                uv.iter().map(|a| a[0]).fold(f64::NEG_INFINITY, f64::max),
+            );
+            let (vmin, vmax) = (
+                uv.iter().map(|a| a[1]).fold(f64::INFINITY, f64::min),
+                uv.iter().map(|a| a[1]).fold(f64::NEG_INFINITY, f64::max),
+            );
             let i0 = ((umin - self.lo[0]) / self.px).floor().max(0.0) as usize;
             let i1 = (((umax - self.lo[0]) / self.px).ceil() as usize).min(self.n[0]);
             let j0 = ((vmin - self.lo[1]) / self.px).floor().max(0.0) as usize;
@@ -192,7 +198,10 @@ fn draw(
             let mut pred = Raster::new(l, h);
             pred.draw(case.sintered, case.signed_mm, view);
             let mut chart = ChartBuilder::on(panel)
-                .caption(format!("{} — {}", case.caption, view.name), ("sans-serif", 13))
+                .caption(
+                    format!("{} — {}", case.caption, view.name),
+                    ("sans-serif", 13),
+                )
                 .margin(6)
                 .x_label_area_size(28)
                 .y_label_area_size(40)
@@ -249,7 +258,10 @@ fn draw(
         cb.draw_series((0..steps).map(|s| {
             let a = -scale + 2.0 * scale * s as f64 / steps as f64;
             let b = a + 2.0 * scale / steps as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], colour((a + b) / (2.0 * scale)).filled())
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                colour((a + b) / (2.0 * scale)).filled(),
+            )
         }))?;
     }
     Ok(())

@@ -93,11 +93,7 @@ impl PartGeometry {
             label: format!(
                 "{:.0} % infill, {thickness} mm {}",
                 infill_fraction * 100.0,
-                if infilled {
-                    "wall"
-                } else {
-                    "hollow wall"
-                }
+                if infilled { "wall" } else { "hollow wall" }
             ),
             infill_fraction,
             solid_fraction: None,
@@ -137,7 +133,10 @@ impl PartGeometry {
     /// process ([`super::calibration_parts::study_tetrahedron`]): the rising rods hollow, the
     /// base ring infilled.
     pub fn study_tetrahedron() -> PartGeometry {
-        super::calibration_parts::study_tetrahedron().print.part.clone()
+        super::calibration_parts::study_tetrahedron()
+            .print
+            .part
+            .clone()
     }
 
     /// Weight of the fully infilled calibration in the shrinkage interpolation, 0..1: the
@@ -236,8 +235,15 @@ mod tests {
         for pose in [CuboidPose::Upright, CuboidPose::Recumbent] {
             let f = PartGeometry::calibration_cuboid(true, pose);
             assert_eq!(f.infill_weight(), 1.0);
-            let mean: f64 = f.walls.iter().map(|w| w.thickness_mm * w.volume_fraction).sum();
-            assert!(mean > 0.8 * FULL_CUBOID_WALL_MM && mean < 1.02 * FULL_CUBOID_WALL_MM, "{pose:?}: {mean}");
+            let mean: f64 = f
+                .walls
+                .iter()
+                .map(|w| w.thickness_mm * w.volume_fraction)
+                .sum();
+            assert!(
+                mean > 0.8 * FULL_CUBOID_WALL_MM && mean < 1.02 * FULL_CUBOID_WALL_MM,
+                "{pose:?}: {mean}"
+            );
             f.validate("f").unwrap();
         }
         h.validate("h").unwrap();

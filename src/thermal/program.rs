@@ -476,7 +476,10 @@ impl FurnaceProgram {
             ),
         }
         p.stages[st].name = format!("sintering {peak_c:.0} °C {:.2} h", dwell_min / 60.0);
-        p.name = format!("{} (sintering {peak_c:.0} °C, {dwell_min:.0} min)", self.name);
+        p.name = format!(
+            "{} (sintering {peak_c:.0} °C, {dwell_min:.0} min)",
+            self.name
+        );
         p.validate(&self.origin)?;
         Ok(p)
     }

@@ -5,8 +5,8 @@
 
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, pack};
 use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, pack};
 use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
 use aggfab::geometry::{Resolution, ShapeKind, ShapeRequest, resolve};
 use std::path::Path;

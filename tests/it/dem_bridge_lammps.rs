@@ -10,8 +10,8 @@ use aggfab::dem_bridge::lammps::{
     write_deck,
 };
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, pack, prepare};
 use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, pack, prepare};
 use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
 use aggfab::geometry::{self, Capsule, Resolution, ShapeKind, ShapeRequest};
 use std::f64::consts::PI;
@@ -313,11 +313,22 @@ fn importer_reads_the_committed_lammps_run() {
     }
     assert!(pk.stats.porosity > 0.0 && pk.stats.porosity < 1.0);
     // The bridge's analysis and verdict run on it as on aggfab's own packings.
-    let (v, _) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false, &StrengthOptions::of(StrengthModel::Fast)).unwrap();
+    let (v, _) = lammps::validate_from_lammps(
+        &dir,
+        700.0,
+        &study_strength(),
+        false,
+        &StrengthOptions::of(StrengthModel::Fast),
+    )
+    .unwrap();
     assert_eq!(v.count, 9);
     assert!((v.analysis.porosity - pk.stats.porosity).abs() < 1e-12);
     assert!(v.verdict.broken_fraction.is_finite());
-    assert!(v.verdict.safety_factor.is_some_and(|s| s.is_finite() && s > 0.0));
+    assert!(
+        v.verdict
+            .safety_factor
+            .is_some_and(|s| s.is_finite() && s > 0.0)
+    );
 }
 
 #[test]
@@ -394,7 +405,14 @@ fn lammps_under_mpi_reproduces_aggfabs_porosity() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    let (v, r) = lammps::validate_from_lammps(&dir, 700.0, &study_strength(), false, &StrengthOptions::of(StrengthModel::Fast)).unwrap();
+    let (v, r) = lammps::validate_from_lammps(
+        &dir,
+        700.0,
+        &study_strength(),
+        false,
+        &StrengthOptions::of(StrengthModel::Fast),
+    )
+    .unwrap();
     println!(
         "60 tetrapods, pour: aggfab porosity {own_phi:.4} ({own_s:.1} s, {} contacts), LAMMPS {:.4} \
          ({lmp_s:.1} s wall under mpirun -np 2, {} ranks, {} atoms, {} steps, {} contacts)",
@@ -424,7 +442,9 @@ fn a_standard_compression_deck_is_written_with_the_linear_load_model() {
     let deck = dir.join("deck");
     let run = |extra: &[&str]| {
         std::process::Command::new(env!("CARGO_BIN_EXE_aggfab"))
-            .args(["validate", "--shape", "star", "--ar", "3", "--dp", "5", "--scene", "compress"])
+            .args([
+                "validate", "--shape", "star", "--ar", "3", "--dp", "5", "--scene", "compress",
+            ])
             .args(["--count", "30", "--fidelity", "standard", "--lammps-deck"])
             .arg(&deck)
             .args(extra)

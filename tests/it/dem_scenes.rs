@@ -262,7 +262,10 @@ fn a_piston_that_would_crush_a_sparse_bed_stops_and_refuses() {
         .to_string();
     assert!(err.contains("piston stalled"), "{err}");
     assert!(err.contains("raise --count"), "{err}");
-    assert!(!err.contains("overlaps a wall"), "the guard, not the blow-up check: {err}");
+    assert!(
+        !err.contains("overlaps a wall"),
+        "the guard, not the blow-up check: {err}"
+    );
 }
 
 #[test]

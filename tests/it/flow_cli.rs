@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn aggfab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aggfab")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_aggfab"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn packing(dir: &Path) -> PathBuf {
@@ -21,11 +24,32 @@ fn json_carries_the_contract_keys_and_out_writes_the_files() {
     let p = packing(dir.path());
     let before = std::fs::read(&p).unwrap();
     let out = dir.path().join("flow");
-    let o = aggfab(&["flow", p.to_str().unwrap(), "--fidelity", "fast", "--out", out.to_str().unwrap(), "--json"]);
+    let o = aggfab(&[
+        "flow",
+        p.to_str().unwrap(),
+        "--fidelity",
+        "fast",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for key in ["porosity", "tortuosity_geometric", "tortuosity_hydraulic", "permeability_m2", "permeability_carman_kozeny_m2", "dx_mm", "fluid_nodes", "iterations", "mlups", "wall_s"] {
-        let v = r[key].as_f64().unwrap_or_else(|| panic!("{key} missing or not a number: {}", r[key]));
+    for key in [
+        "porosity",
+        "tortuosity_geometric",
+        "tortuosity_hydraulic",
+        "permeability_m2",
+        "permeability_carman_kozeny_m2",
+        "dx_mm",
+        "fluid_nodes",
+        "iterations",
+        "mlups",
+        "wall_s",
+    ] {
+        let v = r[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} missing or not a number: {}", r[key]));
         assert!(v.is_finite() && v > 0.0, "{key} = {v}");
     }
     let eps = r["porosity"].as_f64().unwrap();
@@ -36,14 +60,26 @@ fn json_carries_the_contract_keys_and_out_writes_the_files() {
     for f in ["flow.json", "velocity_slice.svg", "flow_field.vtk"] {
         assert!(out.join(f).is_file(), "{f} written");
     }
-    assert!(std::fs::read_to_string(out.join("velocity_slice.svg")).unwrap().contains("<svg"));
+    assert!(
+        std::fs::read_to_string(out.join("velocity_slice.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
     let vtk = std::fs::read(out.join("flow_field.vtk")).unwrap();
     assert!(vtk.starts_with(b"# vtk DataFile Version 3.0"));
-    let saved: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("flow.json")).unwrap()).unwrap();
+    let saved: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("flow.json")).unwrap()).unwrap();
     assert_eq!(saved["permeability_m2"], r["permeability_m2"]);
     assert_eq!(std::fs::read(&p).unwrap(), before, "the input is untouched");
     // Tortuosity only: no flow figures, the geometric ones are the same.
-    let o = aggfab(&["flow", p.to_str().unwrap(), "--fidelity", "fast", "--tortuosity-only", "--json"]);
+    let o = aggfab(&[
+        "flow",
+        p.to_str().unwrap(),
+        "--fidelity",
+        "fast",
+        "--tortuosity-only",
+        "--json",
+    ]);
     let t: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(t["permeability_m2"].is_null());
     assert_eq!(t["tortuosity_geometric"], r["tortuosity_geometric"]);
@@ -65,16 +101,49 @@ fn bad_input_is_refused_with_the_field_and_the_fix() {
     let existing = dir.path().join("deck");
     std::fs::create_dir(&existing).unwrap();
     let cases: Vec<(Vec<String>, &[&str])> = vec![
-        (vec!["--section-mm".into(), gap], &["holds no aggregate", "fix:"]),
-        (vec!["--box-mm".into(), inside, "--dx-mm".into(), "0.5".into()], &["fully solid", "fix:"]),
-        (vec!["--section-mm".into(), "500,600".into()], &["--section-mm", "outside the bed", "fix:"]),
-        (vec!["--box-mm".into(), "-30,30,-5,5,10,20".into()], &["--box-mm", "outside the container", "fix:"]),
-        (vec!["--dx-mm".into(), "20".into()], &["--dx-mm", "larger than the smallest capsule diameter", "fix:"]),
+        (
+            vec!["--section-mm".into(), gap],
+            &["holds no aggregate", "fix:"],
+        ),
+        (
+            vec!["--box-mm".into(), inside, "--dx-mm".into(), "0.5".into()],
+            &["fully solid", "fix:"],
+        ),
+        (
+            vec!["--section-mm".into(), "500,600".into()],
+            &["--section-mm", "outside the bed", "fix:"],
+        ),
+        (
+            vec!["--box-mm".into(), "-30,30,-5,5,10,20".into()],
+            &["--box-mm", "outside the container", "fix:"],
+        ),
+        (
+            vec!["--dx-mm".into(), "20".into()],
+            &[
+                "--dx-mm",
+                "larger than the smallest capsule diameter",
+                "fix:",
+            ],
+        ),
         (vec!["--dx-mm".into(), "-1".into()], &["--dx-mm", "fix:"]),
-        (vec!["--fidelity".into(), "fast".into(), "--max-iterations".into(), "10".into()], &["did not converge in 10 iterations", "flux residual", "fix:"]),
-        (vec!["--palabos-deck".into(), existing.to_str().unwrap().into()], &["exists", "fix:"]),
+        (
+            vec![
+                "--fidelity".into(),
+                "fast".into(),
+                "--max-iterations".into(),
+                "10".into(),
+            ],
+            &["did not converge in 10 iterations", "flux residual", "fix:"],
+        ),
+        (
+            vec!["--palabos-deck".into(), existing.to_str().unwrap().into()],
+            &["exists", "fix:"],
+        ),
         (vec!["--tau".into(), "0.5".into()], &["--tau", "fix:"]),
-        (vec!["--section-mm".into(), "30,10".into()], &["--section-mm", "increasing", "fix:"]),
+        (
+            vec!["--section-mm".into(), "30,10".into()],
+            &["--section-mm", "increasing", "fix:"],
+        ),
     ];
     for (extra, needles) in cases {
         let mut args = vec!["flow", ps];
@@ -87,7 +156,11 @@ fn bad_input_is_refused_with_the_field_and_the_fix() {
         }
         assert!(!err.contains("panic"), "{err}");
     }
-    assert_eq!(std::fs::read_dir(&existing).unwrap().count(), 0, "nothing written into the existing deck directory");
+    assert_eq!(
+        std::fs::read_dir(&existing).unwrap().count(),
+        0,
+        "nothing written into the existing deck directory"
+    );
     let o = aggfab(&["flow", garbage.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("is not a packing"));

@@ -16,7 +16,13 @@ use aggfab::flow::{Bed, SectionRequest};
 fn zick_homsy_arrays_at_24_cells() {
     for c in [0.125, 0.216, 0.343] {
         let r = run_array(c, 24, Collision::trt(3.0), Precision::F64, 1e-6).unwrap();
-        assert!(r.relative_error.abs() < 0.06, "c {c}: k/L² {} vs Zick & Homsy {} ({:+.4})", r.k_over_side2, r.reference, r.relative_error);
+        assert!(
+            r.relative_error.abs() < 0.06,
+            "c {c}: k/L² {} vs Zick & Homsy {} ({:+.4})",
+            r.k_over_side2,
+            r.reference,
+            r.relative_error
+        );
     }
 }
 
@@ -25,13 +31,26 @@ fn zick_homsy_arrays_at_24_cells() {
 /// moves k by a factor two over the same range (docs/flow.md).
 #[test]
 fn trt_permeability_does_not_depend_on_the_relaxation_time() {
-    let k = |c: Collision| run_array(0.216, 16, c, Precision::F64, 1e-8).unwrap().k_over_side2;
-    let trt: Vec<f64> = [0.6, 1.0, 3.0].iter().map(|t| k(Collision::trt(*t))).collect();
+    let k = |c: Collision| {
+        run_array(0.216, 16, c, Precision::F64, 1e-8)
+            .unwrap()
+            .k_over_side2
+    };
+    let trt: Vec<f64> = [0.6, 1.0, 3.0]
+        .iter()
+        .map(|t| k(Collision::trt(*t)))
+        .collect();
     for t in &trt {
         assert!((t / trt[1] - 1.0).abs() < 2e-5, "TRT k over τ⁺: {trt:?}");
     }
-    let (b1, b3) = (k(Collision::Bgk { tau: 0.6 }), k(Collision::Bgk { tau: 3.0 }));
-    assert!(b3 / b1 > 1.5, "BGK's k should grow with τ: {b1} at 0.6, {b3} at 3");
+    let (b1, b3) = (
+        k(Collision::Bgk { tau: 0.6 }),
+        k(Collision::Bgk { tau: 3.0 }),
+    );
+    assert!(
+        b3 / b1 > 1.5,
+        "BGK's k should grow with τ: {b1} at 0.6, {b3} at 3"
+    );
 }
 
 fn bed() -> Bed {
@@ -40,9 +59,17 @@ fn bed() -> Bed {
 
 fn request(drive: DriveKind, precision: Precision) -> FlowRequest {
     FlowRequest {
-        section: SectionRequest::Cylinder { z0_mm: 4.0, z1_mm: 30.0 },
+        section: SectionRequest::Cylinder {
+            z0_mm: 4.0,
+            z1_mm: 30.0,
+        },
         dx_mm: Some(1.0),
-        solver: SolverRequest { drive, precision, tolerance: Some(1e-6), ..Default::default() },
+        solver: SolverRequest {
+            drive,
+            precision,
+            tolerance: Some(1e-6),
+            ..Default::default()
+        },
         ..Default::default()
     }
 }
@@ -52,17 +79,41 @@ fn request(drive: DriveKind, precision: Precision) -> FlowRequest {
 #[test]
 fn runs_are_bit_identical_on_one_and_two_threads() {
     let bed = bed();
-    let req = FlowRequest { solver: SolverRequest { tolerance: Some(1e-4), ..Default::default() }, ..request(DriveKind::Pressure, Precision::F64) };
+    let req = FlowRequest {
+        solver: SolverRequest {
+            tolerance: Some(1e-4),
+            ..Default::default()
+        },
+        ..request(DriveKind::Pressure, Precision::F64)
+    };
     let one = aggfab::flow::run(&bed, &req, Some(1), None).unwrap();
     let two = aggfab::flow::run(&bed, &req, Some(2), None).unwrap();
     let (a, b) = (one.run.as_ref().unwrap(), two.run.as_ref().unwrap());
     assert_eq!(a.iterations, b.iterations);
-    assert!(a.rho.iter().zip(&b.rho).all(|(x, y)| x.to_bits() == y.to_bits()));
-    assert!(a.j.iter().zip(&b.j).all(|(x, y)| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())));
-    let (ka, kb) = (one.result.permeability_m2.unwrap(), two.result.permeability_m2.unwrap());
+    assert!(
+        a.rho
+            .iter()
+            .zip(&b.rho)
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
+    assert!(
+        a.j.iter()
+            .zip(&b.j)
+            .all(|(x, y)| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()))
+    );
+    let (ka, kb) = (
+        one.result.permeability_m2.unwrap(),
+        two.result.permeability_m2.unwrap(),
+    );
     assert_eq!(ka.to_bits(), kb.to_bits());
-    assert_eq!(one.result.tortuosity_geometric.to_bits(), two.result.tortuosity_geometric.to_bits());
-    assert_eq!(one.result.porosity_reference.to_bits(), two.result.porosity_reference.to_bits());
+    assert_eq!(
+        one.result.tortuosity_geometric.to_bits(),
+        two.result.tortuosity_geometric.to_bits()
+    );
+    assert_eq!(
+        one.result.porosity_reference.to_bits(),
+        two.result.porosity_reference.to_bits()
+    );
 }
 
 /// Single precision matches double on the same section and drive. Bound 0.2 %: margin over
@@ -70,9 +121,21 @@ fn runs_are_bit_identical_on_one_and_two_threads() {
 #[test]
 fn single_and_double_precision_agree() {
     let bed = bed();
-    let k = |d, p| aggfab::flow::run(&bed, &request(d, p), None, None).unwrap().result.permeability_m2.unwrap();
-    let (f64k, f32k) = (k(DriveKind::Pressure, Precision::F64), k(DriveKind::Pressure, Precision::F32));
-    assert!((f32k / f64k - 1.0).abs() < 0.002, "f32 {f32k} vs f64 {f64k}");
+    let k = |d, p| {
+        aggfab::flow::run(&bed, &request(d, p), None, None)
+            .unwrap()
+            .result
+            .permeability_m2
+            .unwrap()
+    };
+    let (f64k, f32k) = (
+        k(DriveKind::Pressure, Precision::F64),
+        k(DriveKind::Pressure, Precision::F32),
+    );
+    assert!(
+        (f32k / f64k - 1.0).abs() < 0.002,
+        "f32 {f32k} vs f64 {f64k}"
+    );
 }
 
 /// The body-force and the study's (velocity inlet) drives against the pressure drive: Darcy's k
@@ -85,10 +148,19 @@ fn single_and_double_precision_agree() {
 #[ignore]
 fn other_drives_agree_with_the_pressure_drive() {
     let bed = bed();
-    let k = |d| aggfab::flow::run(&bed, &request(d, Precision::F64), None, None).unwrap().result.permeability_m2.unwrap();
+    let k = |d| {
+        aggfab::flow::run(&bed, &request(d, Precision::F64), None, None)
+            .unwrap()
+            .result
+            .permeability_m2
+            .unwrap()
+    };
     let pressure = k(DriveKind::Pressure);
     for (what, d) in [("force", DriveKind::Force), ("study", DriveKind::Study)] {
         let other = k(d);
-        assert!((other / pressure - 1.0).abs() < 0.01, "{what} {other} vs pressure {pressure}");
+        assert!(
+            (other / pressure - 1.0).abs() < 0.01,
+            "{what} {other} vs pressure {pressure}"
+        );
     }
 }

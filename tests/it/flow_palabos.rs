@@ -6,16 +6,28 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn aggfab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aggfab")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_aggfab"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn palabos_missing() -> Option<String> {
     if !Path::new("/usr/include/palabos/palabos3D.h").exists() {
-        return Some("Palabos headers (/usr/include/palabos, Debian libplb-dev) not installed".into());
+        return Some(
+            "Palabos headers (/usr/include/palabos, Debian libplb-dev) not installed".into(),
+        );
     }
     for tool in ["mpicxx", "mpirun"] {
-        if Command::new("which").arg(tool).output().map(|o| !o.status.success()).unwrap_or(true) {
-            return Some(format!("{tool} not found (Debian libopenmpi-dev / openmpi-bin)"));
+        if Command::new("which")
+            .arg(tool)
+            .output()
+            .map(|o| !o.status.success())
+            .unwrap_or(true)
+        {
+            return Some(format!(
+                "{tool} not found (Debian libopenmpi-dev / openmpi-bin)"
+            ));
         }
     }
     None
@@ -34,8 +46,15 @@ fn cached_program(deck: &Path) -> std::path::PathBuf {
         for f in ["permeability.cpp", "build.sh"] {
             std::fs::copy(deck.join(f), staging.path().join(f)).unwrap();
         }
-        let o = Command::new("bash").arg(staging.path().join("build.sh")).output().unwrap();
-        assert!(o.status.success(), "build.sh failed: {}", String::from_utf8_lossy(&o.stderr));
+        let o = Command::new("bash")
+            .arg(staging.path().join("build.sh"))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "build.sh failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::copy(staging.path().join("permeability"), &exe).unwrap();
     }
@@ -57,26 +76,72 @@ fn a_small_deck_runs_under_mpirun_and_reads_back_next_to_aggfab() {
     write(&sphere_packing(), &p);
     let ps = p.to_str().unwrap();
     let deck = dir.path().join("deck");
-    let common = ["--section-mm", "5,30", "--dx-mm", "1", "--tolerance", "1e-5"];
+    let common = [
+        "--section-mm",
+        "5,30",
+        "--dx-mm",
+        "1",
+        "--tolerance",
+        "1e-5",
+    ];
     let mut args = vec!["flow", ps, "--palabos-deck", deck.to_str().unwrap()];
     args.extend(common);
     let o = aggfab(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["geometry.dat", "params.txt", "permeability.cpp", "build.sh", "run.sh", "manifest.json", "README.txt"] {
+    for f in [
+        "geometry.dat",
+        "params.txt",
+        "permeability.cpp",
+        "build.sh",
+        "run.sh",
+        "manifest.json",
+        "README.txt",
+    ] {
         assert!(deck.join(f).is_file(), "{f}");
     }
     std::fs::copy(cached_program(&deck), deck.join("permeability")).unwrap();
-    let run = Command::new("bash").arg(deck.join("run.sh")).env("NP", "2").env("OVERSUBSCRIBE", "1").output().unwrap();
-    assert!(run.status.success(), "run.sh: {}\n{}", String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
-    let back = aggfab(&["flow", ps, "--from-palabos", deck.to_str().unwrap(), "--json"]);
-    assert!(back.status.success(), "{}", String::from_utf8_lossy(&back.stderr));
+    let run = Command::new("bash")
+        .arg(deck.join("run.sh"))
+        .env("NP", "2")
+        .env("OVERSUBSCRIBE", "1")
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "run.sh: {}\n{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let back = aggfab(&[
+        "flow",
+        ps,
+        "--from-palabos",
+        deck.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        back.status.success(),
+        "{}",
+        String::from_utf8_lossy(&back.stderr)
+    );
     let pal: serde_json::Value = serde_json::from_slice(&back.stdout).unwrap();
-    assert!(pal["flow"]["run"]["solver"].as_str().unwrap().contains("2 MPI ranks"));
+    assert!(
+        pal["flow"]["run"]["solver"]
+            .as_str()
+            .unwrap()
+            .contains("2 MPI ranks")
+    );
     let mut args = vec!["flow", ps, "--json"];
     args.extend(common);
     let own: serde_json::Value = serde_json::from_slice(&aggfab(&args).stdout).unwrap();
-    let (kp, ka) = (pal["permeability_m2"].as_f64().unwrap(), own["permeability_m2"].as_f64().unwrap());
-    assert!((kp / ka - 1.0).abs() < 0.01, "Palabos {kp:e} vs aggfab {ka:e}");
+    let (kp, ka) = (
+        pal["permeability_m2"].as_f64().unwrap(),
+        own["permeability_m2"].as_f64().unwrap(),
+    );
+    assert!(
+        (kp / ka - 1.0).abs() < 0.01,
+        "Palabos {kp:e} vs aggfab {ka:e}"
+    );
     // The geometric half of the report is aggfab's in both.
     assert_eq!(pal["porosity"], own["porosity"]);
     assert_eq!(pal["fluid_nodes"], own["fluid_nodes"]);
@@ -85,7 +150,14 @@ fn a_small_deck_runs_under_mpirun_and_reads_back_next_to_aggfab() {
     let mut q = sphere_packing();
     q.bodies.pop();
     write(&q, &other);
-    let o = aggfab(&["flow", other.to_str().unwrap(), "--from-palabos", deck.to_str().unwrap()]);
+    let o = aggfab(&[
+        "flow",
+        other.to_str().unwrap(),
+        "--from-palabos",
+        deck.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not the packing the deck was written for"));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("not the packing the deck was written for")
+    );
 }

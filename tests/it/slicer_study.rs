@@ -397,12 +397,21 @@ fn wall_thickness_of_a_hollow_and_a_full_cuboid() {
     assert!((j.stats.wall_thickness[0].thickness_mm - 0.6).abs() < 1e-9);
     let j = job(&mesh, &settings(1.0));
     let mid = &j.toolpaths.layers[j.toolpaths.layers.len() / 2].islands[0];
-    let l = mid.slab_thickness_mm.expect("an infilled island is measured");
+    let l = mid
+        .slab_thickness_mm
+        .expect("an infilled island is measured");
     // Ball centres only at the ≤ 600 samples of each island: the best ball is missed by up to
     // half a cell, so the measure runs low, by < 1.5 %.
-    assert!(l < MEAN_SQUARE && l > 0.985 * MEAN_SQUARE, "middle layer {l} against {MEAN_SQUARE}");
+    assert!(
+        l < MEAN_SQUARE && l > 0.985 * MEAN_SQUARE,
+        "middle layer {l} against {MEAN_SQUARE}"
+    );
     let c = &j.stats.wall_thickness;
-    assert!(c.iter().all(|w| w.infilled && w.thickness_mm <= MEAN_SQUARE), "{c:?}");
+    assert!(
+        c.iter()
+            .all(|w| w.infilled && w.thickness_mm <= MEAN_SQUARE),
+        "{c:?}"
+    );
     let mean: f64 = c.iter().map(|w| w.thickness_mm * w.volume_fraction).sum();
     // 30 layers, the few at each end thinner: the mean lies a few % below the prism's.
     assert!(mean > 0.9 * MEAN_SQUARE && mean < MEAN_SQUARE, "{mean}");

@@ -39,11 +39,21 @@ fn frame_cantilever_and_three_point_bend_give_beam_theory_exactly() {
     let tip = [load(Vec3::new(10.0, 0.0, 1.0), Vec3::new(0.0, 0.0, -1.0))];
     let fr = frame::solve_with(&caps, &tip, E_MPA, NU, Some((0, 0.0))).unwrap();
     let pk = frame_field::peak(&fr);
-    assert!((pk.stress_mpa / bending_mpa(10.0, 2.0) - 1.0).abs() < 1e-9, "{}", pk.stress_mpa);
-    assert!(pk.point_mm.x.abs() < 1e-9 && (pk.point_mm.z - 1.0).abs() < 1e-9, "root, top fibre");
+    assert!(
+        (pk.stress_mpa / bending_mpa(10.0, 2.0) - 1.0).abs() < 1e-9,
+        "{}",
+        pk.stress_mpa
+    );
+    assert!(
+        pk.point_mm.x.abs() < 1e-9 && (pk.point_mm.z - 1.0).abs() < 1e-9,
+        "root, top fibre"
+    );
     for x in [2.0, 5.0, 8.0] {
         let s = frame_field::stress_at(&fr, &caps, &Vec3::new(x, 0.0, 1.0));
-        assert!((s / bending_mpa(10.0 - x, 2.0) - 1.0).abs() < 1e-9, "x {x}: {s}");
+        assert!(
+            (s / bending_mpa(10.0 - x, 2.0) - 1.0).abs() < 1e-9,
+            "x {x}: {s}"
+        );
     }
     // Free bar on supports 16 mm apart, 1 N at mid-span: M = F L/4, σ = 8 F L/(π d³) at the
     // bottom fibre under the load; inertia relief leaves the clamp reaction at round-off.
@@ -51,8 +61,16 @@ fn frame_cantilever_and_three_point_bend_give_beam_theory_exactly() {
     let three = three_point_loads();
     let fr = frame::solve(&caps, &three, E_MPA, NU).unwrap();
     let pk = frame_field::peak(&fr);
-    assert!((pk.stress_mpa / bending_mpa(4.0, 2.0) - 1.0).abs() < 1e-9, "{}", pk.stress_mpa);
-    assert!((pk.point_mm - Vec3::new(10.0, 0.0, -1.0)).norm() < 1e-9, "{:?}", pk.point_mm);
+    assert!(
+        (pk.stress_mpa / bending_mpa(4.0, 2.0) - 1.0).abs() < 1e-9,
+        "{}",
+        pk.stress_mpa
+    );
+    assert!(
+        (pk.point_mm - Vec3::new(10.0, 0.0, -1.0)).norm() < 1e-9,
+        "{:?}",
+        pk.point_mm
+    );
     assert!(fr.clamp_reaction_n < 1e-12 && fr.residual_force_n.norm() < 1e-15);
 }
 
@@ -71,7 +89,15 @@ fn fe_cantilever_bends_and_deflects_as_timoshenko() {
     // section is 1.4 % thinner: +2.8 % expected from it), tip deflection +3.4 %.
     let caps = bar(10.0);
     let tip = [load(Vec3::new(10.0, 0.0, 1.0), Vec3::new(0.0, 0.0, -1.0))];
-    let sol = fe::solve(&caps, &tip, E_MPA, NU, &DEFAULT_FE, &Supports::Clamped(|p| p.x <= 1e-9)).unwrap();
+    let sol = fe::solve(
+        &caps,
+        &tip,
+        E_MPA,
+        NU,
+        &DEFAULT_FE,
+        &Supports::Clamped(|p| p.x <= 1e-9),
+    )
+    .unwrap();
     let f = fe_field::field(&sol);
     let h = sol.mesh.cell_mm;
     for x0 in [2.0, 4.0, 6.0] {
@@ -103,7 +129,15 @@ fn fe_three_point_bend_peaks_at_the_bottom_fibre_with_beam_theory() {
     // Free capsule, supports 16 mm apart, loads spread over one-cell patches, inertia relief.
     // Measured at dp/6: +0.2 % (dp/4: +3.3 %, dp/8: −1.5 %).
     let caps = bar(20.0);
-    let sol = fe::solve(&caps, &three_point_loads(), E_MPA, NU, &DEFAULT_FE, &Supports::Free).unwrap();
+    let sol = fe::solve(
+        &caps,
+        &three_point_loads(),
+        E_MPA,
+        NU,
+        &DEFAULT_FE,
+        &Supports::Free,
+    )
+    .unwrap();
     let f = fe_field::field(&sol);
     let (peak, at) = fe_field::bulk_peak(&f).unwrap();
     let want = bending_mpa(4.0, 2.0);
@@ -125,14 +159,31 @@ fn a_sphere_in_diametral_compression_has_hiramatsu_okas_tension() {
     ];
     let particle = Particle::measure(caps.clone(), Resolution::Standard);
     let material = study_strength().material(false).unwrap();
-    let fast = analyse(&particle, &loads, &material, StrengthModel::Fast, &DEFAULT_FE).unwrap();
+    let fast = analyse(
+        &particle,
+        &loads,
+        &material,
+        StrengthModel::Fast,
+        &DEFAULT_FE,
+    )
+    .unwrap();
     assert_eq!(fast.model, "sphere");
     assert!((fast.peak_tensile_stress_mpa / (0.9 * f / (d * d)) - 1.0).abs() < 1e-3);
-    let paper = analyse(&particle, &loads, &material, StrengthModel::Paper, &DEFAULT_FE).unwrap();
+    let paper = analyse(
+        &particle,
+        &loads,
+        &material,
+        StrengthModel::Paper,
+        &DEFAULT_FE,
+    )
+    .unwrap();
     let ratio = paper.peak_tensile_stress_mpa / (0.9 * f / (d * d));
     assert!((0.8..1.1).contains(&ratio), "FE / Hiramatsu–Oka = {ratio}");
     let at = Vec3::from(paper.peak_location_mm);
-    assert!(at.norm() < 0.25 * d, "peak near the centre, not at a contact: {at:?}");
+    assert!(
+        at.norm() < 0.25 * d,
+        "peak near the centre, not at a contact: {at:?}"
+    );
 }
 
 #[test]
@@ -154,13 +205,27 @@ fn a_tetrapod_with_equal_inward_tip_forces_is_symmetric_and_its_arms_are_in_comp
         .collect();
     let fr = frame::solve(&caps, &loads, E_MPA, NU).unwrap();
     for (s0, s1) in &fr.resultants {
-        assert!((s0[0] + f).abs() < 1e-9 && (s1[0] + f).abs() < 1e-9, "N {} {}", s0[0], s1[0]);
+        assert!(
+            (s0[0] + f).abs() < 1e-9 && (s1[0] + f).abs() < 1e-9,
+            "N {} {}",
+            s0[0],
+            s1[0]
+        );
         for k in 1..6 {
-            assert!(s0[k].abs() < 1e-9 && s1[k].abs() < 1e-9, "no shear, torsion, bending");
+            assert!(
+                s0[k].abs() < 1e-9 && s1[k].abs() < 1e-9,
+                "no shear, torsion, bending"
+            );
         }
     }
-    assert!(frame_field::peak(&fr).stress_mpa.abs() < 1e-9, "no tension anywhere");
-    let opts = FeOptions { cell_dp: 0.25, ..DEFAULT_FE };
+    assert!(
+        frame_field::peak(&fr).stress_mpa.abs() < 1e-9,
+        "no tension anywhere"
+    );
+    let opts = FeOptions {
+        cell_dp: 0.25,
+        ..DEFAULT_FE
+    };
     let sol = fe::solve(&caps, &loads, E_MPA, NU, &opts, &Supports::Free).unwrap();
     let axial: Vec<f64> = caps
         .iter()
@@ -184,6 +249,10 @@ fn a_tetrapod_with_equal_inward_tip_forces_is_symmetric_and_its_arms_are_in_comp
     for a in &axial {
         assert!((a / want - 1.0).abs() < 0.09, "{axial:?} vs {want}");
     }
-    let (lo, hi) = axial.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| (l.min(*a), h.max(*a)));
+    let (lo, hi) = axial
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), a| {
+            (l.min(*a), h.max(*a))
+        });
     assert!((hi - lo) / want.abs() < 0.05, "arms differ: {axial:?}");
 }

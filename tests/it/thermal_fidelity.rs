@@ -5,7 +5,7 @@
 use aggfab::thermal::debinding::DebindSettings;
 use aggfab::thermal::part::{CuboidPose, PartGeometry};
 use aggfab::thermal::program::FurnaceProgram;
-use aggfab::thermal::{self, ShrinkageModel, Request, ThermalMaterial};
+use aggfab::thermal::{self, Request, ShrinkageModel, ThermalMaterial};
 
 fn request<'a>(
     m: &'a ThermalMaterial,
@@ -58,7 +58,8 @@ fn kinetic_matches_the_table_on_the_reference_program() {
         PartGeometry::calibration_cuboid(true, CuboidPose::Upright),
         PartGeometry::study_tetrahedron(),
     ] {
-        let e = thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Empirical, false)).unwrap();
+        let e =
+            thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Empirical, false)).unwrap();
         let k = thermal::simulate(&request(&m, &p, &part, ShrinkageModel::Kinetic, false)).unwrap();
         let (e, k) = (e.shrinkage, k.shrinkage);
         assert!(
@@ -130,8 +131,17 @@ fn program_changes_move_the_kinetic_prediction_only() {
     let auto_base = shrink(&FurnaceProgram::study(), ShrinkageModel::Auto);
     assert_eq!(auto_base.model, ShrinkageModel::Empirical);
     let cooler = with_sintering(60.0, 1500.0);
-    let err = thermal::simulate(&request(&m, &cooler, &part, ShrinkageModel::Empirical, false))
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("empirical shrinkage table holds only"), "{err}");
+    let err = thermal::simulate(&request(
+        &m,
+        &cooler,
+        &part,
+        ShrinkageModel::Empirical,
+        false,
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("empirical shrinkage table holds only"),
+        "{err}"
+    );
 }

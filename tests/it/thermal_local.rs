@@ -8,7 +8,9 @@ use aggfab::geometry::Vec3;
 use aggfab::thermal::compensate::{CompensationMode, CompensationSettings, compensate_local};
 use aggfab::thermal::distortion::LocalSettings;
 use aggfab::thermal::from_slice::Printer;
-use aggfab::thermal::sintering::{ModelChoice, ShrinkageModel, StructureStrains, predict_structures};
+use aggfab::thermal::sintering::{
+    ModelChoice, ShrinkageModel, StructureStrains, predict_structures,
+};
 use aggfab::thermal::{
     CuboidPose, FurnaceProgram, ThermalMaterial, calibration_parts, predict_local, spec,
 };
@@ -105,7 +107,11 @@ fn tetrahedron_height_is_carried_by_its_hollow_rods() {
         p.shrinkage_pd_pct,
         p.shrinkage_ld_pct
     );
-    assert!(p.shrinkage_pd_pct > hl && p.shrinkage_pd_pct < hp, "{}", p.shrinkage_pd_pct);
+    assert!(
+        p.shrinkage_pd_pct > hl && p.shrinkage_pd_pct < hp,
+        "{}",
+        p.shrinkage_pd_pct
+    );
     assert!(p.shrinkage_pd_sd_pct > 0.0 && p.shrinkage_ld_sd_pct > 0.0);
     // Six capsules: the three on the bed lie in the layer plane and shrink like LD; the three
     // rising ones (35° to PD) shrink more.

@@ -4,11 +4,10 @@
 //! both, no step between neighbouring programs exceeds the calibration SD, and on the study
 //! program it is SPEC §3's table (`aggfab::thermal::spec`) whichever model answers.
 
-use aggfab::thermal::sintering::sweep::{
-    STUDY_DWELL_MIN, STUDY_PEAK_C, SweepPoint, dwell_sweep, largest_step, peak_sweep,
-    structures_in,
-};
 use aggfab::thermal::sintering::ShrinkageModel;
+use aggfab::thermal::sintering::sweep::{
+    STUDY_DWELL_MIN, STUDY_PEAK_C, SweepPoint, dwell_sweep, largest_step, peak_sweep, structures_in,
+};
 use aggfab::thermal::{FurnaceProgram, ThermalMaterial, spec};
 
 fn check_monotone_and_continuous(points: &[SweepPoint], what: &str) {
@@ -61,8 +60,16 @@ fn peak_and_dwell_sweeps_are_monotone_continuous_and_meet_the_table() {
         assert_eq!(study.len(), 1);
         let s = study[0];
         assert_eq!(s.model, ShrinkageModel::Empirical);
-        assert!((s.hollow_ld_pct - hollow_ld.0).abs() < hollow_ld.1, "{}", s.hollow_ld_pct);
-        assert!((s.hollow_pd_pct - hollow_pd.0).abs() < hollow_pd.1, "{}", s.hollow_pd_pct);
+        assert!(
+            (s.hollow_ld_pct - hollow_ld.0).abs() < hollow_ld.1,
+            "{}",
+            s.hollow_ld_pct
+        );
+        assert!(
+            (s.hollow_pd_pct - hollow_pd.0).abs() < hollow_pd.1,
+            "{}",
+            s.hollow_pd_pct
+        );
         // Everywhere else the kinetic model answers: the table is not stretched.
         assert!(
             sweep
@@ -99,10 +106,16 @@ fn peak_and_dwell_sweeps_are_monotone_continuous_and_meet_the_table() {
 #[test]
 fn a_program_below_the_sintering_onset_is_reported() {
     let m = ThermalMaterial::study();
-    let p = FurnaceProgram::study().with_sintering(1000.0, 60.0).unwrap();
+    let p = FurnaceProgram::study()
+        .with_sintering(1000.0, 60.0)
+        .unwrap();
     let s = structures_in(&m, &p, ShrinkageModel::Auto, 120.0).unwrap();
     assert_eq!(s.choice.model, ShrinkageModel::Kinetic);
-    assert!(!s.choice.calibration.sinters(), "{}", s.choice.calibration.summary);
+    assert!(
+        !s.choice.calibration.sinters(),
+        "{}",
+        s.choice.calibration.summary
+    );
     assert!(
         s.notes.iter().any(|n| n.contains("sintering not reached")),
         "{:?}",

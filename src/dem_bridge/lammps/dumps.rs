@@ -43,7 +43,12 @@ impl Dump {
 
 /// Parses a `dump custom` (count item `NUMBER OF ATOMS`, rows `ATOMS`) or a `dump local`
 /// (`NUMBER OF ENTRIES`, `ENTRIES`) snapshot. The last snapshot in the file is used.
-pub(super) fn parse_dump(path: &Path, text: &str, count_item: &str, rows_item: &str) -> Result<Dump> {
+pub(super) fn parse_dump(
+    path: &Path,
+    text: &str,
+    count_item: &str,
+    rows_item: &str,
+) -> Result<Dump> {
     let lines: Vec<&str> = text.lines().collect();
     let start = lines
         .iter()
@@ -149,4 +154,3 @@ pub(super) fn loop_time_s(text: &str) -> (f64, usize) {
     }
     (total, ranks)
 }
-

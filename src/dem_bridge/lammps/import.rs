@@ -17,16 +17,16 @@
 //! - **Wall contacts**: from the per-atom contact arrays of the wall fixes (`contacts` keyword),
 //!   one per sphere.
 
+use super::contacts::merge_physical;
 use super::deck::{
     ATOMS_DUMP, Deck, LOG_FILE, MANIFEST_FILE, MANIFEST_VERSION, PAIRS_DUMP, SCENE_FILE,
 };
+use super::dumps::{Dump, bad, loop_time_s, num, parse_dump, parse_scene, read};
+pub use super::pose::{fit_rigid, quat_from_matrix};
 use crate::dem::packing::{self, BodyRecord, ContactRecord, Container, RunFigures, WorldCapsule};
 use crate::dem::{Packing, Quat, SceneKind, Vec3};
 use crate::error::{Error, Result};
 use serde::Serialize;
-use super::contacts::merge_physical;
-use super::dumps::{Dump, bad, loop_time_s, num, parse_dump, parse_scene, read};
-pub use super::pose::{fit_rigid, quat_from_matrix};
 use std::collections::HashMap;
 use std::path::Path;
 

@@ -64,4 +64,3 @@ pub fn quat_from_matrix(m: &Matrix3<f64>) -> Quat {
     };
     q.normalized()
 }
-

@@ -3,8 +3,8 @@
 //! digit LAMMPS needs); the template only arranges them.
 
 use super::deck::{
-    ATOMS_DUMP, DATA_FILE, Deck, INPUT_FILE, LOG_FILE, MANIFEST_VERSION, PAIRS_DUMP,
-    SCENE_FILE, TYPE_CLUMP, TYPE_LONE, atom_type, batch_file,
+    ATOMS_DUMP, DATA_FILE, Deck, INPUT_FILE, LOG_FILE, MANIFEST_VERSION, PAIRS_DUMP, SCENE_FILE,
+    TYPE_CLUMP, TYPE_LONE, atom_type, batch_file,
 };
 use super::plan::Protocol;
 use crate::dem::SceneKind;

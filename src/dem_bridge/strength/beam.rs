@@ -74,7 +74,11 @@ impl Section {
 /// Local axes of an element from `a` to `b`: rows `x, y, z` of the rotation global → local.
 pub fn local_axes(a: &Vec3, b: &Vec3) -> Matrix3<f64> {
     let x = (b - a).normalize();
-    let helper = if x.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let helper = if x.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
     let y = x.cross(&helper).normalize();
     let z = x.cross(&y);
     Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()])
@@ -102,9 +106,19 @@ pub fn local_stiffness(sec: &Section, l: f64) -> Mat12 {
         let d = [v, th, v + 6, th + 6];
         let m = [
             [12.0, 6.0 * l * sign, -12.0, 6.0 * l * sign],
-            [6.0 * l * sign, (4.0 + phi) * l * l, -6.0 * l * sign, (2.0 - phi) * l * l],
+            [
+                6.0 * l * sign,
+                (4.0 + phi) * l * l,
+                -6.0 * l * sign,
+                (2.0 - phi) * l * l,
+            ],
             [-12.0, -6.0 * l * sign, 12.0, -6.0 * l * sign],
-            [6.0 * l * sign, (2.0 - phi) * l * l, -6.0 * l * sign, (4.0 + phi) * l * l],
+            [
+                6.0 * l * sign,
+                (2.0 - phi) * l * l,
+                -6.0 * l * sign,
+                (4.0 + phi) * l * l,
+            ],
         ];
         for r in 0..4 {
             for s in 0..4 {
@@ -184,7 +198,8 @@ mod tests {
             for j in 0..nt {
                 let th = (j as f64 + 0.5) / nt as f64 * std::f64::consts::TAU;
                 let (_, _, txz) = sec.stress_at(&s, rho * th.cos(), rho * th.sin());
-                total += txz * rho * (sec.radius_mm / nr as f64) * (std::f64::consts::TAU / nt as f64);
+                total +=
+                    txz * rho * (sec.radius_mm / nr as f64) * (std::f64::consts::TAU / nt as f64);
             }
         }
         assert!((total / 3.0 - 1.0).abs() < 1e-3, "{total}");

@@ -120,7 +120,8 @@ impl FeMesh {
         let faces = tetmesh::boundary_faces(&t.tets)
             .into_iter()
             .map(|(f, _, _)| {
-                let m = |a: u32, b: u32| mid.get(&(a.min(b), a.max(b))).copied().unwrap_or(u32::MAX);
+                let m =
+                    |a: u32, b: u32| mid.get(&(a.min(b), a.max(b))).copied().unwrap_or(u32::MAX);
                 (f, [m(f[0], f[1]), m(f[1], f[2]), m(f[2], f[0])])
             })
             .collect();
@@ -166,7 +167,11 @@ impl FeMesh {
             Order::Linear => gl.to_vec(),
             Order::Quadratic => {
                 let mut g: Vec<Vec3> = (0..4).map(|i| gl[i] * (4.0 * l[i] - 1.0)).collect();
-                g.extend(EDGES.iter().map(|&(i, j)| (gl[j] * l[i] + gl[i] * l[j]) * 4.0));
+                g.extend(
+                    EDGES
+                        .iter()
+                        .map(|&(i, j)| (gl[j] * l[i] + gl[i] * l[j]) * 4.0),
+                );
                 g
             }
         }
@@ -174,13 +179,18 @@ impl FeMesh {
 
     /// A point of element `e` at barycentric `l`.
     pub fn point(&self, e: usize, l: &[f64; 4]) -> Vec3 {
-        (0..4).map(|k| self.nodes_mm[self.elements[e][k] as usize] * l[k]).sum()
+        (0..4)
+            .map(|k| self.nodes_mm[self.elements[e][k] as usize] * l[k])
+            .sum()
     }
 }
 
 /// Lamé constants (λ, μ), MPa.
 pub fn lame(e: f64, nu: f64) -> (f64, f64) {
-    (e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu)))
+    (
+        e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+        e / (2.0 * (1.0 + nu)),
+    )
 }
 
 /// A solved particle.
@@ -210,7 +220,11 @@ pub fn solve(
     opts: &FeOptions,
     supports: &Supports,
 ) -> Result<FeSolution> {
-    let dp = 2.0 * capsules.iter().map(|c| c.radius_mm).fold(f64::INFINITY, f64::min);
+    let dp = 2.0
+        * capsules
+            .iter()
+            .map(|c| c.radius_mm)
+            .fold(f64::INFINITY, f64::min);
     if !(opts.cell_dp > 0.0 && opts.cell_dp <= 0.5) {
         return Err(Error::input(
             "FE cell",
@@ -241,7 +255,10 @@ pub fn solve(
         .iter()
         .map(|(c, _)| {
             let p = c.map(|k| mesh.nodes_mm[k as usize]);
-            ((p[0] + p[1] + p[2]) / 3.0, 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm())
+            (
+                (p[0] + p[1] + p[2]) / 3.0,
+                0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm(),
+            )
         })
         .collect();
     let radius = opts.patch_cells * mesh.cell_mm;
@@ -257,7 +274,11 @@ pub fn solve(
             .collect();
         if w.is_empty() {
             let near = (0..face_data.len())
-                .min_by(|&a, &b| (face_data[a].0 - ps).norm().total_cmp(&(face_data[b].0 - ps).norm()))
+                .min_by(|&a, &b| {
+                    (face_data[a].0 - ps)
+                        .norm()
+                        .total_cmp(&(face_data[b].0 - ps).norm())
+                })
                 .unwrap_or(0);
             w.push((near, 1.0));
         }
@@ -292,7 +313,12 @@ pub fn solve(
             for l in &gp {
                 let x = mesh.point(e, l);
                 let b = -(acc + alpha.cross(&(x - centre)));
-                for (a, na) in mesh.shape(l).iter().enumerate().take(mesh.nodes_per_element()) {
+                for (a, na) in mesh
+                    .shape(l)
+                    .iter()
+                    .enumerate()
+                    .take(mesh.nodes_per_element())
+                {
                     f[mesh.elements[e][a] as usize] += b * (na * 0.25 * g.1);
                 }
             }
@@ -336,7 +362,9 @@ fn fixed_dofs(mesh: &FeMesh, supports: &Supports, centre: &Vec3) -> Result<Vec<b
         Supports::Free => {
             let corners = &mesh.nodes_mm[..mesh.corners];
             let by = |f: &dyn Fn(&Vec3) -> f64| {
-                (0..corners.len()).max_by(|&a, &b| f(&corners[a]).total_cmp(&f(&corners[b]))).unwrap()
+                (0..corners.len())
+                    .max_by(|&a, &b| f(&corners[a]).total_cmp(&f(&corners[b])))
+                    .unwrap()
             };
             let a = by(&|p| -(p - centre).norm());
             let b = by(&|p| (p - corners[a]).norm());
@@ -344,12 +372,22 @@ fn fixed_dofs(mesh: &FeMesh, supports: &Supports, centre: &Vec3) -> Result<Vec<b
             let c = by(&|p| (p - corners[a]).cross(&ab).norm());
             let (db, dc) = (corners[b] - corners[a], corners[c] - corners[a]);
             // Rotations about A are stopped by (ω × d)_j = ω · (d × e_j) = 0 for the chosen rows.
-            let kb = (0..3).max_by(|&i, &j| db[i].abs().total_cmp(&db[j].abs())).unwrap();
+            let kb = (0..3)
+                .max_by(|&i, &j| db[i].abs().total_cmp(&db[j].abs()))
+                .unwrap();
             let jb: Vec<usize> = (0..3).filter(|&i| i != kb).collect();
             let row = |d: &Vec3, j: usize| d.cross(&Vec3::ith(j, 1.0));
             let kc = (0..3)
                 .max_by(|&x, &y| {
-                    let det = |k: usize| Matrix3::from_rows(&[row(&db, jb[0]).transpose(), row(&db, jb[1]).transpose(), row(&dc, k).transpose()]).determinant().abs();
+                    let det = |k: usize| {
+                        Matrix3::from_rows(&[
+                            row(&db, jb[0]).transpose(),
+                            row(&db, jb[1]).transpose(),
+                            row(&dc, k).transpose(),
+                        ])
+                        .determinant()
+                        .abs()
+                    };
                     det(x).total_cmp(&det(y))
                 })
                 .unwrap();
@@ -429,7 +467,8 @@ fn assemble_and_solve(
                 let mut k = Matrix3::<f64>::zeros();
                 for g in &grads {
                     let (ga, gb) = (g[a], g[b]);
-                    k += (ga * gb.transpose() * lambda + gb * ga.transpose() * mu
+                    k += (ga * gb.transpose() * lambda
+                        + gb * ga.transpose() * mu
                         + Matrix3::identity() * (mu * ga.dot(&gb)))
                         * (w * v);
                 }
@@ -451,7 +490,8 @@ fn assemble_and_solve(
             }
         }
     }
-    let sym = faer::sparse::SymbolicSparseColMat::<usize>::new_checked(m, m, col_ptr, None, row_idx);
+    let sym =
+        faer::sparse::SymbolicSparseColMat::<usize>::new_checked(m, m, col_ptr, None, row_idx);
     let k = faer::sparse::SparseColMat::<usize, f64>::new(sym, val);
     let llt = k.sp_cholesky(faer::Side::Lower).map_err(|err| {
         Error::numerical(

@@ -20,7 +20,6 @@ use super::fe::{FeSolution, Order, gauss4, lame};
 use crate::geometry::Vec3;
 use nalgebra::Matrix3;
 
-
 /// Largest eigenvalue of a symmetric 3×3 matrix (trigonometric closed form; Smith, Comm. ACM 4
 /// (1961) 168).
 pub fn max_eigenvalue(s: &Matrix3<f64>) -> f64 {
@@ -72,7 +71,11 @@ pub fn stress_at(sol: &FeSolution, e: usize, l: &[f64; 4], gl: &[Vec3; 4]) -> Ma
 /// Samples the recovered field of a solution.
 pub fn field(sol: &FeSolution) -> FeField {
     let mesh = &sol.mesh;
-    let in_zone = |p: &Vec3| sol.patches.iter().any(|(c, _)| (p - c).norm() < sol.contact_zone_mm);
+    let in_zone = |p: &Vec3| {
+        sol.patches
+            .iter()
+            .any(|(c, _)| (p - c).norm() < sol.contact_zone_mm)
+    };
     let nv = mesh.corners;
     let mut sum = vec![Matrix3::<f64>::zeros(); nv];
     let mut weight = vec![0.0f64; nv];
@@ -88,7 +91,11 @@ pub fn field(sol: &FeSolution) -> FeField {
         }
         geo.push(v);
     }
-    let nodal: Vec<Matrix3<f64>> = sum.iter().zip(&weight).map(|(s, w)| s / w.max(1e-300)).collect();
+    let nodal: Vec<Matrix3<f64>> = sum
+        .iter()
+        .zip(&weight)
+        .map(|(s, w)| s / w.max(1e-300))
+        .collect();
     let quad: Vec<[f64; 4]> = match mesh.order {
         Order::Linear => vec![[0.25; 4]],
         Order::Quadratic => gauss4().to_vec(),
@@ -111,7 +118,9 @@ pub fn field(sol: &FeSolution) -> FeField {
     }
     for (e, v) in geo.iter().enumerate() {
         let el = &mesh.elements[e];
-        let mut emax = (0..4).map(|k| vertex_max[el[k] as usize]).fold(f64::NEG_INFINITY, f64::max);
+        let mut emax = (0..4)
+            .map(|k| vertex_max[el[k] as usize])
+            .fold(f64::NEG_INFINITY, f64::max);
         for l in &quad {
             let p = mesh.point(e, l);
             let t: Matrix3<f64> = (0..4).map(|k| nodal[el[k] as usize] * l[k]).sum();

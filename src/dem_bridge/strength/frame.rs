@@ -115,7 +115,12 @@ impl Builder {
 }
 
 /// Builds and solves the frame of `capsules` (mm) under `loads` (mm, N), free (inertia relief).
-pub fn solve(capsules: &[Capsule], loads: &[ContactLoad], youngs_mpa: f64, poisson: f64) -> Result<Frame> {
+pub fn solve(
+    capsules: &[Capsule],
+    loads: &[ContactLoad],
+    youngs_mpa: f64,
+    poisson: f64,
+) -> Result<Frame> {
     solve_with(capsules, loads, youngs_mpa, poisson, None)
 }
 
@@ -129,7 +134,11 @@ pub fn solve_with(
     clamp: Option<(usize, f64)>,
 ) -> Result<Frame> {
     if capsules.is_empty() {
-        return Err(Error::input("particle", "has no capsules", "give at least one capsule"));
+        return Err(Error::input(
+            "particle",
+            "has no capsules",
+            "give at least one capsule",
+        ));
     }
     let rmax = capsules.iter().map(|c| c.radius_mm).fold(0.0, f64::max);
     let mut b = Builder {
@@ -260,7 +269,9 @@ fn solve_frame(
     }
     if mass.iter().sum::<f64>() <= 0.0 {
         // A lone zero-length capsule is a sphere: the sphere model handles it.
-        return Err(Error::Internal("frame model of a particle without beams".into()));
+        return Err(Error::Internal(
+            "frame model of a particle without beams".into(),
+        ));
     }
     let total: f64 = mass.iter().sum();
     let centre = nodes.iter().zip(&mass).map(|(p, m)| p * *m).sum::<Vec3>() / total;
@@ -323,7 +334,9 @@ fn solve_frame(
         u[d] = uf[i];
     }
     let reaction = &kg * &u - &f;
-    let clamp_reaction = (0..3).map(|a| reaction[6 * held + a].abs()).fold(0.0, f64::max);
+    let clamp_reaction = (0..3)
+        .map(|a| reaction[6 * held + a].abs())
+        .fold(0.0, f64::max);
     let resultants = elements
         .iter()
         .map(|e| {

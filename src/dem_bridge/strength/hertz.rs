@@ -60,17 +60,28 @@ pub fn contact(material: &Material, r_mm: f64, fn_n: f64, wall: bool) -> (f64, f
     let (e, nu) = (material.youngs_modulus_mpa, material.poissons_ratio);
     let own = (1.0 - nu * nu) / e;
     let (inv_e, inv_r) = if wall {
-        (own + (1.0 - WALL_POISSON * WALL_POISSON) / WALL_YOUNGS_MPA, 1.0 / r_mm)
+        (
+            own + (1.0 - WALL_POISSON * WALL_POISSON) / WALL_YOUNGS_MPA,
+            1.0 / r_mm,
+        )
     } else {
         (2.0 * own, 2.0 / r_mm)
     };
     let a = (3.0 * fn_n / (inv_r * 4.0 / inv_e)).cbrt();
-    let p0 = if a > 0.0 { 3.0 * fn_n / (2.0 * std::f64::consts::PI * a * a) } else { 0.0 };
+    let p0 = if a > 0.0 {
+        3.0 * fn_n / (2.0 * std::f64::consts::PI * a * a)
+    } else {
+        0.0
+    };
     (a, p0)
 }
 
 /// The check over a particle's loads; `None` without a pressing contact.
-pub fn check(capsules: &[Capsule], loads: &[ContactLoad], material: &Material) -> Option<HertzCheck> {
+pub fn check(
+    capsules: &[Capsule],
+    loads: &[ContactLoad],
+    material: &Material,
+) -> Option<HertzCheck> {
     let mut best: Option<HertzCheck> = None;
     for (i, l) in loads.iter().enumerate() {
         let fnorm = normal_force(capsules, l);

@@ -37,9 +37,11 @@ impl ContactLoad {
 
 /// Residual force (N) and moment about `centre_mm` (N·mm) of a load set.
 pub fn residual(loads: &[ContactLoad], centre_mm: &Vec3) -> (Vec3, Vec3) {
-    loads.iter().fold((Vec3::zeros(), Vec3::zeros()), |(f, m), c| {
-        (f + c.force(), m + (c.point() - centre_mm).cross(&c.force()))
-    })
+    loads
+        .iter()
+        .fold((Vec3::zeros(), Vec3::zeros()), |(f, m), c| {
+            (f + c.force(), m + (c.point() - centre_mm).cross(&c.force()))
+        })
 }
 
 /// The share of a load set that is unbalanced: `max(|ΣF| / Σ|F|, |ΣM| / (Σ|F| ρ))`, with `ρ`
@@ -89,7 +91,13 @@ pub fn check_loads(
             origin,
             format!(
                 "the loads are not in equilibrium: residual force [{:.4}, {:.4}, {:.4}] N, moment [{:.4}, {:.4}, {:.4}] N·mm about the centre of mass ({:.1} % of the applied forces)",
-                f.x, f.y, f.z, m.x, m.y, m.z, share * 100.0
+                f.x,
+                f.y,
+                f.z,
+                m.x,
+                m.y,
+                m.z,
+                share * 100.0
             ),
             "give a balanced load set (a particle at rest has ΣF = 0 and Σ r × F = 0), or pass --inertia-relief to balance it by the particle's own inertia (d'Alembert)",
         ));
@@ -125,15 +133,31 @@ mod tests {
     #[test]
     fn opposed_forces_are_balanced_and_a_couple_is_not() {
         let c = Vec3::zeros();
-        let pair = [load([0.0, 0.0, 1.0], [0.0, 0.0, -5.0]), load([0.0, 0.0, -1.0], [0.0, 0.0, 5.0])];
+        let pair = [
+            load([0.0, 0.0, 1.0], [0.0, 0.0, -5.0]),
+            load([0.0, 0.0, -1.0], [0.0, 0.0, 5.0]),
+        ];
         assert!(imbalance(&pair, &c, 1.0) < 1e-15);
         assert!(check_loads(&pair, &c, 1.0, "t", false).is_ok());
         // A couple: ΣF = 0 but ΣM = 2·5 N·mm, share 10/(10·1) = 1.
-        let couple = [load([1.0, 0.0, 0.0], [0.0, 5.0, 0.0]), load([-1.0, 0.0, 0.0], [0.0, -5.0, 0.0])];
+        let couple = [
+            load([1.0, 0.0, 0.0], [0.0, 5.0, 0.0]),
+            load([-1.0, 0.0, 0.0], [0.0, -5.0, 0.0]),
+        ];
         assert!((imbalance(&couple, &c, 1.0) - 1.0).abs() < 1e-12);
-        let e = check_loads(&couple, &c, 1.0, "loads.json", false).unwrap_err().to_string();
-        assert!(e.contains("not in equilibrium") && e.contains("--inertia-relief"), "{e}");
+        let e = check_loads(&couple, &c, 1.0, "loads.json", false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("not in equilibrium") && e.contains("--inertia-relief"),
+            "{e}"
+        );
         assert!(check_loads(&couple, &c, 1.0, "t", true).is_ok());
-        assert!(check_loads(&[], &c, 1.0, "t", true).unwrap_err().to_string().contains("no contact loads"));
+        assert!(
+            check_loads(&[], &c, 1.0, "t", true)
+                .unwrap_err()
+                .to_string()
+                .contains("no contact loads")
+        );
     }
 }

@@ -226,9 +226,9 @@ impl StrengthProfile {
             )
         })?;
         test.effective_volume_mm3(m, origin)?;
-        let e = self.youngs_modulus_gpa.ok_or_else(|| {
-            Error::input(key("youngs_modulus_gpa"), "missing", MIGRATION_FIX)
-        })?;
+        let e = self
+            .youngs_modulus_gpa
+            .ok_or_else(|| Error::input(key("youngs_modulus_gpa"), "missing", MIGRATION_FIX))?;
         crate::error::require_positive(&key("youngs_modulus_gpa"), e, "GPa")?;
         let nu = self
             .poissons_ratio
@@ -284,7 +284,12 @@ impl StrengthProfile {
             .unwrap_or(f64::NAN);
         Ok(Material {
             weibull_modulus: m,
-            sigma0_mpa: self.strength_mpa * if powder_bed { self.powder_bed_factor } else { 1.0 },
+            sigma0_mpa: self.strength_mpa
+                * if powder_bed {
+                    self.powder_bed_factor
+                } else {
+                    1.0
+                },
             v0_mm3: v0,
             youngs_modulus_mpa: self.youngs_modulus_gpa.unwrap_or(f64::NAN) * 1e3,
             poissons_ratio: self.poissons_ratio.unwrap_or(f64::NAN),
@@ -347,7 +352,10 @@ mod tests {
         let mut s = study_strength();
         s.weibull_modulus = None;
         let e = s.validate("p").unwrap_err().to_string();
-        assert!(e.contains("weibull_modulus") && e.contains("no Weibull data"), "{e}");
+        assert!(
+            e.contains("weibull_modulus") && e.contains("no Weibull data"),
+            "{e}"
+        );
         for m in [0.0, -3.0, f64::NAN] {
             s.weibull_modulus = Some(m);
             let e = s.validate("p").unwrap_err().to_string();
@@ -359,9 +367,19 @@ mod tests {
         assert!(e.contains("required_safety_factor") && e.contains("allowed_broken_fraction"));
         let mut s = study_strength();
         s.test = None;
-        assert!(s.validate("p").unwrap_err().to_string().contains("[strength.test]"));
+        assert!(
+            s.validate("p")
+                .unwrap_err()
+                .to_string()
+                .contains("[strength.test]")
+        );
         let mut s = study_strength();
         s.allowed_broken_fraction = Some(1.5);
-        assert!(s.validate("p").unwrap_err().to_string().contains("allowed_broken_fraction"));
+        assert!(
+            s.validate("p")
+                .unwrap_err()
+                .to_string()
+                .contains("allowed_broken_fraction")
+        );
     }
 }

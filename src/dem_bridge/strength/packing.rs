@@ -13,7 +13,9 @@ use super::fe::FeOptions;
 use super::frame;
 use super::loads::ContactLoad;
 use super::material::Material;
-use super::particle::{ExportField, Particle, ParticleStrength, StrengthModel, analyse, analyse_keep};
+use super::particle::{
+    ExportField, Particle, ParticleStrength, StrengthModel, analyse, analyse_keep,
+};
 use crate::dem::Packing;
 use crate::dem_bridge::analysis::contact_forces;
 use crate::error::Result;
@@ -123,7 +125,14 @@ pub fn analyse_bodies(
             if b.loads.is_empty() {
                 return Ok(None);
             }
-            analyse(&b.particle, &b.loads, material, StrengthModel::Fast, fe_opts).map(Some)
+            analyse(
+                &b.particle,
+                &b.loads,
+                material,
+                StrengthModel::Fast,
+                fe_opts,
+            )
+            .map(Some)
         })
         .collect();
     let mut bodies: Vec<Option<BodyStrength>> = Vec::with_capacity(loads.len());
@@ -147,7 +156,13 @@ pub fn analyse_bodies(
         // One FE at a time: each holds a factorisation of ~10⁵ DOFs.
         for i in order {
             let b = &loads[i];
-            let (r, field) = analyse_keep(&b.particle, &b.loads, material, StrengthModel::Paper, fe_opts)?;
+            let (r, field) = analyse_keep(
+                &b.particle,
+                &b.loads,
+                material,
+                StrengthModel::Paper,
+                fe_opts,
+            )?;
             if let Some(s) = bodies[i].as_mut() {
                 s.paper = Some(r);
             }
@@ -169,18 +184,39 @@ pub fn analyse_bodies(
 
 /// The frame model's field of one body for the export: the union's surface mesh (mm, body
 /// frame) with the beam field at its vertices (a sphere: its splitting estimate everywhere).
-pub fn frame_export_field(b: &BodyLoads, material: &Material, fe_opts: &FeOptions) -> Result<ExportField> {
+pub fn frame_export_field(
+    b: &BodyLoads,
+    material: &Material,
+    fe_opts: &FeOptions,
+) -> Result<ExportField> {
     let caps = &b.particle.capsules;
-    let rmin = caps.iter().map(|c| c.radius_mm).fold(f64::INFINITY, f64::min);
+    let rmin = caps
+        .iter()
+        .map(|c| c.radius_mm)
+        .fold(f64::INFINITY, f64::min);
     let mesh = crate::geometry::isosurface::mesh_union(caps, rmin / 3.0)?;
     let nodes: Vec<Vec3> = mesh.vertices.iter().map(|v| Vec3::from(*v)).collect();
     let stress: Vec<f64> = if b.particle.is_sphere() || b.loads.is_empty() {
-        let s = analyse(&b.particle, &b.loads, material, StrengthModel::Fast, fe_opts)
-            .map_or(0.0, |r| r.peak_tensile_stress_mpa);
+        let s = analyse(
+            &b.particle,
+            &b.loads,
+            material,
+            StrengthModel::Fast,
+            fe_opts,
+        )
+        .map_or(0.0, |r| r.peak_tensile_stress_mpa);
         vec![s; nodes.len()]
     } else {
-        let fr = frame::solve(caps, &b.loads, material.youngs_modulus_mpa, material.poissons_ratio)?;
-        nodes.iter().map(|p| super::frame_field::stress_at(&fr, caps, p)).collect()
+        let fr = frame::solve(
+            caps,
+            &b.loads,
+            material.youngs_modulus_mpa,
+            material.poissons_ratio,
+        )?;
+        nodes
+            .iter()
+            .map(|p| super::frame_field::stress_at(&fr, caps, p))
+            .collect()
     };
     Ok(ExportField::Surface {
         nodes_mm: nodes,
@@ -200,21 +236,49 @@ mod tests {
         // Stated fallback (issue 12 "bad input"): no contacts, no load, no result; the verdict
         // counts it in the denominator with zero risk.
         let caps = vec![Capsule::new(Vec3::zeros(), Vec3::new(10.0, 0.0, 0.0), 1.0)];
-        let particle = Particle { capsules: caps, volume_mm3: 35.6, centre_mm: Vec3::new(5.0, 0.0, 0.0) };
-        let bend = |p: [f64; 3], f: f64| ContactLoad { point_mm: p, force_n: [0.0, 0.0, f], wall: false };
+        let particle = Particle {
+            capsules: caps,
+            volume_mm3: 35.6,
+            centre_mm: Vec3::new(5.0, 0.0, 0.0),
+        };
+        let bend = |p: [f64; 3], f: f64| ContactLoad {
+            point_mm: p,
+            force_n: [0.0, 0.0, f],
+            wall: false,
+        };
         let loaded = BodyLoads {
             body: 0,
             particle: particle.clone(),
-            loads: vec![bend([1.0, 0.0, -1.0], 5.0), bend([9.0, 0.0, -1.0], 5.0), bend([5.0, 0.0, 1.0], -10.0)],
+            loads: vec![
+                bend([1.0, 0.0, -1.0], 5.0),
+                bend([9.0, 0.0, -1.0], 5.0),
+                bend([5.0, 0.0, 1.0], -10.0),
+            ],
             centre_m: Vec3::zeros(),
         };
-        let free = BodyLoads { body: 1, particle, loads: vec![], centre_m: Vec3::zeros() };
-        let material = crate::dem_bridge::strength::study_strength().material(false).unwrap();
-        let s = analyse_bodies(&[loaded, free], &material, StrengthModel::Fast, 0, &DEFAULT_FE).unwrap();
+        let free = BodyLoads {
+            body: 1,
+            particle,
+            loads: vec![],
+            centre_m: Vec3::zeros(),
+        };
+        let material = crate::dem_bridge::strength::study_strength()
+            .material(false)
+            .unwrap();
+        let s = analyse_bodies(
+            &[loaded, free],
+            &material,
+            StrengthModel::Fast,
+            0,
+            &DEFAULT_FE,
+        )
+        .unwrap();
         let r = s.bodies[0].as_ref().unwrap().fast.risk_of_rupture;
         assert!(r > 0.0 && s.bodies[1].is_none());
         let risks = [r, 0.0];
         let half = weibull::failure_probability(r) / 2.0;
-        assert!((weibull::broken_fraction(&risks, material.weibull_modulus, 1.0) - half).abs() < 1e-15);
+        assert!(
+            (weibull::broken_fraction(&risks, material.weibull_modulus, 1.0) - half).abs() < 1e-15
+        );
     }
 }

@@ -64,7 +64,10 @@ pub struct Particle {
 impl Particle {
     /// Measures the union (volume, centre of mass) by the geometry stage's quadrature.
     pub fn measure(capsules: Vec<Capsule>, res: Resolution) -> Particle {
-        let rmin = capsules.iter().map(|c| c.radius_mm).fold(f64::INFINITY, f64::min);
+        let rmin = capsules
+            .iter()
+            .map(|c| c.radius_mm)
+            .fold(f64::INFINITY, f64::min);
         let m = crate::geometry::metrics::integrate_union(&capsules, res.quadrature(rmin));
         Particle {
             volume_mm3: m.volume_mm3,
@@ -75,14 +78,17 @@ impl Particle {
 
     /// A single capsule with coincident cap centres.
     pub fn is_sphere(&self) -> bool {
-        self.capsules.len() == 1 && self.capsules[0].axis_length_mm() <= 1e-9 * self.capsules[0].radius_mm
+        self.capsules.len() == 1
+            && self.capsules[0].axis_length_mm() <= 1e-9 * self.capsules[0].radius_mm
     }
 
     /// Largest distance from the centre to the surface, mm.
     pub fn bounding_radius_mm(&self) -> f64 {
         self.capsules
             .iter()
-            .map(|c| ((c.a() - self.centre_mm).norm()).max((c.b() - self.centre_mm).norm()) + c.radius_mm)
+            .map(|c| {
+                ((c.a() - self.centre_mm).norm()).max((c.b() - self.centre_mm).norm()) + c.radius_mm
+            })
             .fold(0.0, f64::max)
     }
 }
@@ -141,7 +147,10 @@ pub fn locate(capsules: &[Capsule], p: &Vec3) -> (usize, f64, String) {
         for j in i + 1..capsules.len() {
             let (ci, cj) = (&capsules[i], &capsules[j]);
             let (s, u) = frame::closest_parameters(&ci.a(), &ci.b(), &cj.a(), &cj.b());
-            let (pi, pj) = (ci.a() + (ci.b() - ci.a()) * s, cj.a() + (cj.b() - cj.a()) * u);
+            let (pi, pj) = (
+                ci.a() + (ci.b() - ci.a()) * s,
+                cj.a() + (cj.b() - cj.a()) * u,
+            );
             if (pi - pj).norm() < ci.radius_mm + cj.radius_mm {
                 joints.push((pi + pj) / 2.0);
             }
@@ -235,17 +244,29 @@ pub fn analyse_keep(
         contacts: loads.len(),
         wall_s: 0.0,
     };
-    let split_veff = sphere::effective_volume_ratio(m, material.poissons_ratio) * particle.volume_mm3;
+    let split_veff =
+        sphere::effective_volume_ratio(m, material.poissons_ratio) * particle.volume_mm3;
     let split_risk = weibull::risk_of_rupture(material, split, split_veff);
     let mut kept = None;
     let (peak, point, veff, risk, governing) = match model {
         StrengthModel::Fast if particle.is_sphere() => {
             out.model = "sphere".into();
-            (split, particle.centre_mm, split_veff, split_risk, "splitting")
+            (
+                split,
+                particle.centre_mm,
+                split_veff,
+                split_risk,
+                "splitting",
+            )
         }
         StrengthModel::Fast => {
             out.model = "frame".into();
-            let fr = frame::solve(caps, loads, material.youngs_modulus_mpa, material.poissons_ratio)?;
+            let fr = frame::solve(
+                caps,
+                loads,
+                material.youngs_modulus_mpa,
+                material.poissons_ratio,
+            )?;
             let pk = frame_field::peak(&fr);
             let veff = frame_field::effective_volume_mm3(&fr, caps, m, pk.stress_mpa);
             let risk = weibull::risk_of_rupture(material, pk.stress_mpa, veff);
@@ -253,28 +274,53 @@ pub fn analyse_keep(
             if risk >= split_risk {
                 (pk.stress_mpa, pk.point_mm, veff, risk, "beam")
             } else {
-                (split, particle.centre_mm, split_veff, split_risk, "splitting")
+                (
+                    split,
+                    particle.centre_mm,
+                    split_veff,
+                    split_risk,
+                    "splitting",
+                )
             }
         }
         StrengthModel::Paper => {
-            let sol = fe::solve(caps, loads, material.youngs_modulus_mpa, material.poissons_ratio, fe_opts, &Supports::Free)?;
+            let sol = fe::solve(
+                caps,
+                loads,
+                material.youngs_modulus_mpa,
+                material.poissons_ratio,
+                fe_opts,
+                &Supports::Free,
+            )?;
             let field = fe_field::field(&sol);
             out.model = match fe_opts.order {
                 fe::Order::Quadratic => "fe-quadratic",
                 fe::Order::Linear => "fe-linear",
             }
             .into();
-            out.fe_contact_zone_peak_mpa = Some(fe_field::contact_zone_peak(&field)).filter(|v| v.is_finite());
+            out.fe_contact_zone_peak_mpa =
+                Some(fe_field::contact_zone_peak(&field)).filter(|v| v.is_finite());
             out.fe_dofs = Some(sol.dofs);
             out.fe_cell_mm = Some(sol.mesh.cell_mm);
             let (pk, at) = fe_field::bulk_peak(&field).unwrap_or((0.0, particle.centre_mm));
             let veff = fe_field::effective_volume_mm3(&field, m, pk);
             kept = Some(ExportField::Volume {
                 nodes_mm: sol.mesh.nodes_mm[..sol.mesh.corners].to_vec(),
-                tets: sol.mesh.elements.iter().map(|e| [e[0], e[1], e[2], e[3]]).collect(),
+                tets: sol
+                    .mesh
+                    .elements
+                    .iter()
+                    .map(|e| [e[0], e[1], e[2], e[3]])
+                    .collect(),
                 stress_mpa: field.element_max_mpa,
             });
-            (pk, at, veff, weibull::risk_of_rupture(material, pk, veff), "fe")
+            (
+                pk,
+                at,
+                veff,
+                weibull::risk_of_rupture(material, pk, veff),
+                "fe",
+            )
         }
     };
     let (c, t, region) = locate(caps, &point);
@@ -283,7 +329,11 @@ pub fn analyse_keep(
     out.peak_location_mm = arr(&point);
     out.peak_capsule = c;
     out.peak_axis_fraction = t;
-    out.peak_region = if governing == "splitting" { "centre (splitting)".into() } else { region };
+    out.peak_region = if governing == "splitting" {
+        "centre (splitting)".into()
+    } else {
+        region
+    };
     out.effective_volume_mm3 = veff;
     out.risk_of_rupture = risk;
     out.failure_probability = weibull::failure_probability(risk);

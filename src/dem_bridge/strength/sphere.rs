@@ -54,7 +54,11 @@ pub const CALIBRATION_CELL_DP: f64 = 1.0 / 8.0;
 /// with the Hiramatsu–Oka stress as the reference.
 pub fn effective_volume_ratio(m: f64, nu: f64) -> f64 {
     let key = (m.to_bits(), nu.to_bits());
-    if let Some(k) = CACHE.lock().ok().and_then(|c| c.iter().find(|e| e.0 == key).map(|e| e.1)) {
+    if let Some(k) = CACHE
+        .lock()
+        .ok()
+        .and_then(|c| c.iter().find(|e| e.0 == key).map(|e| e.1))
+    {
         return k;
     }
     let k = compute_ratio(m, nu);
@@ -69,10 +73,21 @@ fn compute_ratio(m: f64, nu: f64) -> f64 {
     let r = d / 2.0;
     let c = [Capsule::new(Vec3::zeros(), Vec3::zeros(), r)];
     let loads = [
-        ContactLoad { point_mm: [0.0, 0.0, r], force_n: [0.0, 0.0, -f], wall: false },
-        ContactLoad { point_mm: [0.0, 0.0, -r], force_n: [0.0, 0.0, f], wall: false },
+        ContactLoad {
+            point_mm: [0.0, 0.0, r],
+            force_n: [0.0, 0.0, -f],
+            wall: false,
+        },
+        ContactLoad {
+            point_mm: [0.0, 0.0, -r],
+            force_n: [0.0, 0.0, f],
+            wall: false,
+        },
     ];
-    let opts = FeOptions { cell_dp: CALIBRATION_CELL_DP, ..fe::DEFAULT_FE };
+    let opts = FeOptions {
+        cell_dp: CALIBRATION_CELL_DP,
+        ..fe::DEFAULT_FE
+    };
     let Ok(sol) = fe::solve(&c, &loads, 1e5, nu, &opts, &Supports::Free) else {
         return f64::NAN;
     };

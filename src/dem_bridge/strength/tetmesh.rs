@@ -40,7 +40,11 @@ pub fn sdf_grad(capsules: &[Capsule], p: &Vec3) -> (f64, Vec3) {
         let (a, b) = (c.a(), c.b());
         let ab = b - a;
         let l2 = ab.norm_squared();
-        let t = if l2 > 0.0 { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let t = if l2 > 0.0 {
+            ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let q = a + ab * t;
         let d = p - q;
         let dist = d.norm();
@@ -73,7 +77,12 @@ fn tet_volume(p: &[Vec3; 4]) -> f64 {
 /// Meshes the union of `capsules` (mm) with cubes of side `cell_mm`.
 pub fn mesh(capsules: &[Capsule], cell_mm: f64) -> Result<TetMesh> {
     crate::error::require_positive("FE cell size", cell_mm, "mm")?;
-    let sdf = |p: &Vec3| capsules.iter().map(|c| c.sdf(p)).fold(f64::INFINITY, f64::min);
+    let sdf = |p: &Vec3| {
+        capsules
+            .iter()
+            .map(|c| c.sdf(p))
+            .fold(f64::INFINITY, f64::min)
+    };
     let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
     for c in capsules {
         let (a, b) = c.aabb();
@@ -82,11 +91,16 @@ pub fn mesh(capsules: &[Capsule], cell_mm: f64) -> Result<TetMesh> {
     }
     let h = cell_mm;
     lo -= Vec3::repeat(h);
-    let n: Vec<usize> = (0..3).map(|k| ((hi[k] + h - lo[k]) / h).ceil() as usize + 1).collect();
+    let n: Vec<usize> = (0..3)
+        .map(|k| ((hi[k] + h - lo[k]) / h).ceil() as usize + 1)
+        .collect();
     if n.iter().product::<usize>() > MAX_GRID_VERTICES {
         return Err(Error::input(
             "FE cell size",
-            format!("{h} mm gives a grid of {} × {} × {} vertices", n[0], n[1], n[2]),
+            format!(
+                "{h} mm gives a grid of {} × {} × {} vertices",
+                n[0], n[1], n[2]
+            ),
             "use a larger cell (a few per capsule diameter)",
         ));
     }
@@ -98,7 +112,14 @@ pub fn mesh(capsules: &[Capsule], cell_mm: f64) -> Result<TetMesh> {
     };
     let mut corner_sdf = HashMap::new();
     let mut tets_grid: Vec<[u32; 4]> = Vec::new();
-    let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let perms = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
     let reach = h * 3f64.sqrt();
     for k in 0..n[2] - 1 {
         for j in 0..n[1] - 1 {
@@ -128,7 +149,13 @@ pub fn mesh(capsules: &[Capsule], cell_mm: f64) -> Result<TetMesh> {
     if tets_grid.is_empty() {
         return Err(Error::input(
             "FE cell size",
-            format!("{h} mm is too coarse for capsules of radius {:.3} mm", capsules.iter().map(|c| c.radius_mm).fold(f64::INFINITY, f64::min)),
+            format!(
+                "{h} mm is too coarse for capsules of radius {:.3} mm",
+                capsules
+                    .iter()
+                    .map(|c| c.radius_mm)
+                    .fold(f64::INFINITY, f64::min)
+            ),
             "use cells of at most a third of the capsule diameter",
         ));
     }
@@ -136,7 +163,11 @@ pub fn mesh(capsules: &[Capsule], cell_mm: f64) -> Result<TetMesh> {
     let mut used: Vec<u32> = tets_grid.iter().flatten().copied().collect();
     used.sort_unstable();
     used.dedup();
-    let index: HashMap<u32, u32> = used.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
+    let index: HashMap<u32, u32> = used
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| (v, i as u32))
+        .collect();
     let mut nodes: Vec<Vec3> = used.iter().map(|&v| pos(v)).collect();
     let mut tets: Vec<[u32; 4]> = tets_grid.iter().map(|t| t.map(|v| index[&v])).collect();
     for t in tets.iter_mut() {
@@ -233,7 +264,10 @@ fn largest_component(tets: Vec<[u32; 4]>, nodes: &[Vec3], h: f64) -> Result<Vec<
     if v < 0.99 * total {
         return Err(Error::input(
             "FE cell size",
-            format!("{h} mm leaves the particle's mesh in pieces ({:.1} % outside the largest)", 100.0 * (1.0 - v / total)),
+            format!(
+                "{h} mm leaves the particle's mesh in pieces ({:.1} % outside the largest)",
+                100.0 * (1.0 - v / total)
+            ),
             "use a smaller cell (a sixth of the capsule diameter or less)",
         ));
     }
@@ -251,7 +285,12 @@ fn largest_component(tets: Vec<[u32; 4]>, nodes: &[Vec3], h: f64) -> Result<Vec<
 /// they are snapped; such a sliver carries no volume and is removed (its inner faces become
 /// boundary faces whose vertices are already on the surface). A tetrahedron with an interior
 /// vertex must keep a tenth of its volume: the move is shortened (¾, ½, ¼, none) otherwise.
-fn snap_boundary(capsules: &[Capsule], nodes: &mut [Vec3], tets: &[[u32; 4]], h: f64) -> Vec<[u32; 4]> {
+fn snap_boundary(
+    capsules: &[Capsule],
+    nodes: &mut [Vec3],
+    tets: &[[u32; 4]],
+    h: f64,
+) -> Vec<[u32; 4]> {
     let mut incident: Vec<Vec<usize>> = vec![Vec::new(); nodes.len()];
     for (e, t) in tets.iter().enumerate() {
         for &v in t {
@@ -305,13 +344,24 @@ mod tests {
         let mut last = f64::INFINITY;
         for h in [4.0 / 6.0, 0.5] {
             let m = mesh(&c, h).unwrap();
-            let v: f64 = m.tets.iter().map(|t| tet_volume(&t.map(|k| m.nodes_mm[k as usize]))).sum();
+            let v: f64 = m
+                .tets
+                .iter()
+                .map(|t| tet_volume(&t.map(|k| m.nodes_mm[k as usize])))
+                .sum();
             let deficit = 1.0 - v / want;
             let chordal = h * h / (4.0 * 4.0);
-            assert!(deficit > 0.0 && deficit < 1.5 * chordal, "h {h}: deficit {deficit} vs chordal {chordal}");
+            assert!(
+                deficit > 0.0 && deficit < 1.5 * chordal,
+                "h {h}: deficit {deficit} vs chordal {chordal}"
+            );
             assert!(deficit < last);
             last = deficit;
-            assert!(m.tets.iter().all(|t| tet_volume(&t.map(|k| m.nodes_mm[k as usize])) > 0.0));
+            assert!(
+                m.tets
+                    .iter()
+                    .all(|t| tet_volume(&t.map(|k| m.nodes_mm[k as usize])) > 0.0)
+            );
             // Most boundary vertices lie on the surface; the quality guard holds the others back
             // (measured: 100 % at dp/6, 97 % at dp/8).
             let on: Vec<f64> = boundary_faces(&m.tets)

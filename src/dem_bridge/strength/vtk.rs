@@ -6,10 +6,10 @@
 //! Cell data: `body_id`, `max_principal_stress_mpa` (a tetrahedron's largest value, a triangle's
 //! vertex mean). Colour by `max_principal_stress_mpa` to see where each particle is loaded.
 
+use super::fe::FeOptions;
 use super::material::Material;
 use super::packing::{BodyLoads, PackingStrength, frame_export_field};
 use super::particle::ExportField;
-use super::fe::FeOptions;
 use crate::error::Result;
 use std::path::Path;
 
@@ -36,13 +36,21 @@ pub fn write_worst_vtk(
             [w.x, w.y, w.z]
         };
         match field {
-            ExportField::Volume { nodes_mm, tets, stress_mpa } => {
+            ExportField::Volume {
+                nodes_mm,
+                tets,
+                stress_mpa,
+            } => {
                 points.extend(nodes_mm.iter().map(world));
                 for (t, s) in tets.iter().zip(stress_mpa) {
                     cells.push((10, t.iter().map(|v| base + *v as usize).collect(), i, s));
                 }
             }
-            ExportField::Surface { nodes_mm, triangles, stress_mpa } => {
+            ExportField::Surface {
+                nodes_mm,
+                triangles,
+                stress_mpa,
+            } => {
                 points.extend(nodes_mm.iter().map(world));
                 for t in &triangles {
                     let s = t.iter().map(|v| stress_mpa[*v as usize]).sum::<f64>() / 3.0;
@@ -78,7 +86,10 @@ pub fn write_worst_vtk(
         for c in &cells {
             writeln!(w, "{}", c.2)?;
         }
-        writeln!(w, "SCALARS max_principal_stress_mpa double 1\nLOOKUP_TABLE default")?;
+        writeln!(
+            w,
+            "SCALARS max_principal_stress_mpa double 1\nLOOKUP_TABLE default"
+        )?;
         for c in &cells {
             writeln!(w, "{:.6e}", if c.3.is_finite() { c.3 } else { 0.0 })?;
         }

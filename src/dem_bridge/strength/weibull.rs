@@ -16,8 +16,7 @@ pub fn risk_of_rupture(material: &Material, peak_mpa: f64, v_eff_mm3: f64) -> f6
     if !(peak_mpa > 0.0) || !(v_eff_mm3 > 0.0) {
         return 0.0;
     }
-    (peak_mpa / material.sigma0_mpa).powf(material.weibull_modulus) * v_eff_mm3
-        / material.v0_mm3
+    (peak_mpa / material.sigma0_mpa).powf(material.weibull_modulus) * v_eff_mm3 / material.v0_mm3
 }
 
 /// `1 − exp(−risk)`, accurate for small risks.
@@ -32,7 +31,11 @@ pub fn broken_fraction(risks: &[f64], m: f64, lambda: f64) -> f64 {
         return 0.0;
     }
     let s = lambda.max(0.0).powf(m);
-    risks.iter().map(|r| failure_probability(r * s)).sum::<f64>() / risks.len() as f64
+    risks
+        .iter()
+        .map(|r| failure_probability(r * s))
+        .sum::<f64>()
+        / risks.len() as f64
 }
 
 /// The load factor λ at which the expected broken share reaches `fraction`; `None` when it never
@@ -82,7 +85,13 @@ pub struct CurvePoint {
 pub fn curve(risks: &[f64], m: f64, design_load_kpa: f64, n: usize) -> Vec<CurvePoint> {
     let lo = load_factor_at(risks, m, 1e-5).unwrap_or(0.1).min(0.5);
     let hi = load_factor_at(risks, m, 0.5)
-        .or_else(|| load_factor_at(risks, m, 0.9 * risks.iter().filter(|r| **r > 0.0).count() as f64 / risks.len().max(1) as f64))
+        .or_else(|| {
+            load_factor_at(
+                risks,
+                m,
+                0.9 * risks.iter().filter(|r| **r > 0.0).count() as f64 / risks.len().max(1) as f64,
+            )
+        })
         .unwrap_or(10.0)
         .max(2.0);
     let (a, b) = (lo.ln(), hi.ln());

@@ -242,7 +242,14 @@ fn simd_available() -> bool {
 
 /// One work item: blocks `t·BLOCKS_PER_TASK ..` written into `out`.
 #[inline(always)]
-fn task<T: Real, const FORCE: bool>(nodes: &Nodes, post: &[T], out: &mut [T], t: usize, k: &Kernel<T>, fixes: &[LinkFix<T>]) -> f64 {
+fn task<T: Real, const FORCE: bool>(
+    nodes: &Nodes,
+    post: &[T],
+    out: &mut [T],
+    t: usize,
+    k: &Kernel<T>,
+    fixes: &[LinkFix<T>],
+) -> f64 {
     let mut sum = 0.0;
     let mut f = [T::ZERO; BLOCK_LEN];
     for (kb, ob) in out.chunks_mut(BLOCK_LEN).enumerate() {
@@ -259,7 +266,14 @@ fn task<T: Real, const FORCE: bool>(nodes: &Nodes, post: &[T], out: &mut [T], t:
 /// compiler to Rust float code, so results match the portable build bit for bit.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn task_avx2<T: Real, const FORCE: bool>(nodes: &Nodes, post: &[T], out: &mut [T], t: usize, k: &Kernel<T>, fixes: &[LinkFix<T>]) -> f64 {
+unsafe fn task_avx2<T: Real, const FORCE: bool>(
+    nodes: &Nodes,
+    post: &[T],
+    out: &mut [T],
+    t: usize,
+    k: &Kernel<T>,
+    fixes: &[LinkFix<T>],
+) -> f64 {
     task::<T, FORCE>(nodes, post, out, t, k, fixes)
 }
 

@@ -74,9 +74,15 @@ pub(super) fn compensate_stage(
                 ..CompensationSettings::default()
             },
         )?;
-        write_stl_file(&dir.join(COMPENSATED_STL), &run.output, StlFormat::Binary, &[])?;
+        write_stl_file(
+            &dir.join(COMPENSATED_STL),
+            &run.output,
+            StlFormat::Binary,
+            &[],
+        )?;
         let r = &run.report;
-        let uncompensated = crate::thermal::compensate::deviation(&run.sintered_nominal, &mesh, false)?;
+        let uncompensated =
+            crate::thermal::compensate::deviation(&run.sintered_nominal, &mesh, false)?;
         let svg = overlay::render(
             &mesh,
             &[

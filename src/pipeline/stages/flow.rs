@@ -35,7 +35,11 @@ pub fn flow_request(scene: &Scene, bed: &Bed) -> FlowRequest {
                 .min(0.99 * bed.radius_m * 1e3 / 2f64.sqrt())
                 .min(0.5 * (bed.top_z_m - bed.floor_z_m) * 1e3 / 2.0);
             let zc = 0.5 * (bed.top_z_m + bed.floor_z_m) * 1e3;
-            SectionRequest::Box { x_mm: [-h, h], y_mm: [-h, h], z_mm: [zc - h, zc + h] }
+            SectionRequest::Box {
+                x_mm: [-h, h],
+                y_mm: [-h, h],
+                z_mm: [zc - h, zc + h],
+            }
         }
         None => SectionRequest::Default,
     };

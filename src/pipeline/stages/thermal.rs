@@ -94,7 +94,11 @@ pub(super) fn thermal_stage(
         file_key(&scene.print.material)?,
         requested,
         mass_loss,
-        (num.local.cell_mm, num.debinding.cells, num.debinding.tolerances.rtol),
+        (
+            num.local.cell_mm,
+            num.debinding.cells,
+            num.debinding.tolerances.rtol,
+        ),
     );
     let done = runner.stage(StageId::Thermal, &key, |dir| {
         let material = match &scene.print.material {

@@ -51,7 +51,13 @@ pub(super) fn verdict_stage(
         )
     })?;
     let opts = StrengthOptions::of(super::super::presets::Preset::of(scene.fidelity).strength);
-    let key = (&packed.hash, design, &strength, scene.furnace.powder_bed, &opts);
+    let key = (
+        &packed.hash,
+        design,
+        &strength,
+        scene.furnace.powder_bed,
+        &opts,
+    );
     let done = runner.stage(StageId::Verdict, &key, |dir| {
         let p = &packed.value;
         let analysis = analyse(&p.packing, p.sphericity);

@@ -6,9 +6,9 @@
 //! anchor `a` is the centre of the part's bounding box moved along `d` to the part's lowest
 //! point, so a part standing on the bed (PD = +z) stays on the bed, centred where it was.
 
-use crate::thermal::sintering::{ShrinkagePrediction, ShrinkageTotals};
 use crate::error::{Error, Result};
 use crate::geometry::{Mesh, Vec3};
+use crate::thermal::sintering::{ShrinkagePrediction, ShrinkageTotals};
 use serde::Serialize;
 
 /// The compensation report.

@@ -64,7 +64,11 @@ pub fn best_rigid(from: &[Vec3], to: &[Vec3]) -> (Matrix3<f64>, Vec3) {
 /// alignment uses the vertex pairs; otherwise none is applied.
 pub fn deviation(predicted: &Mesh, nominal: &Mesh, corresponding: bool) -> Result<Deviation> {
     if predicted.vertices.is_empty() || nominal.vertices.is_empty() {
-        return Err(Error::input("mesh", "has no vertices", "give a non-empty STL"));
+        return Err(Error::input(
+            "mesh",
+            "has no vertices",
+            "give a non-empty STL",
+        ));
     }
     let p: Vec<Vec3> = predicted.vertices.iter().map(|v| Vec3::from(*v)).collect();
     let aligned = if corresponding && predicted.vertices.len() == nominal.vertices.len() {
@@ -125,9 +129,22 @@ mod tests {
         assert!(d.max_mm < 1e-9, "{}", d.max_mm);
         // A shape change stays: one face pushed out by 0.1 mm (the fit shares it out, but the
         // largest deviation cannot fall below half of it).
-        let bumped = m.mapped(|x| if x.z > 29.0 { x + Vec3::new(0.0, 0.0, 0.1) } else { x }, false);
+        let bumped = m.mapped(
+            |x| {
+                if x.z > 29.0 {
+                    x + Vec3::new(0.0, 0.0, 0.1)
+                } else {
+                    x
+                }
+            },
+            false,
+        );
         let d = deviation(&bumped, &m, true).unwrap();
-        assert!(d.max_mm > 0.05 - 1e-9 && d.max_mm <= 0.1 + 1e-9, "{}", d.max_mm);
+        assert!(
+            d.max_mm > 0.05 - 1e-9 && d.max_mm <= 0.1 + 1e-9,
+            "{}",
+            d.max_mm
+        );
         assert_eq!(inverted_triangles(&m, &bumped), 0);
         // A mirror in x turns a normal n into (n_x, −n_y, −n_z) (the cross product of mirrored
         // edges is −R·n): the 8 triangles of the y and z faces point backwards and are counted;

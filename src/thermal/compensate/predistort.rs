@@ -183,7 +183,15 @@ pub fn compensate_local(
     let affine = nominal.mapped(scale_map(k_ld, k_pd, d, a), false);
     // (A warm start from the nominal print's field, scaled by the affine map, was tried: it
     // took more iterations than the affine start, the two prints' structures differ too much.)
-    let s_aff = solve(&affine, None, printer, structures, local, "affine print", None)?;
+    let s_aff = solve(
+        &affine,
+        None,
+        printer,
+        structures,
+        local,
+        "affine print",
+        None,
+    )?;
     let (sint_aff, t_aff) = s_aff.sintered_mesh(&affine)?;
     let dev_aff = deviation(&sint_aff, nominal, true)?;
     let affine_s = t0.elapsed().as_secs_f64();

@@ -1,12 +1,12 @@
 //! One wall class integrated over a whole program: piece by piece (each with its own
 //! temperature law), sampled at the output times, stopped once the wall holds no binder.
 
-use super::DebindSettings;
-use super::slab::{ClassSample, SlabModel, Surface};
-use super::slab_system::Slab;
 use super::super::material::DebindingParams;
 use super::super::program::Timeline;
 use super::super::stiff::{self, StepStats};
+use super::DebindSettings;
+use super::slab::{ClassSample, SlabModel, Surface};
+use super::slab_system::Slab;
 use crate::error::{Error, Result};
 
 /// The run of one wall class.

@@ -10,8 +10,8 @@
 //! does not make a part defective that is mostly thin walls, nor the other way round), and the
 //! share of the material in classes at risk is reported beside it, with every class's index.
 
-use super::ClassRun;
 use super::super::program::KELVIN_OFFSET;
+use super::ClassRun;
 use serde::Serialize;
 
 /// The criterion in words (it goes into every report).

@@ -49,9 +49,9 @@ mod slab_system;
 
 pub use class_run::{ClassRun, simulate_class};
 pub use defect::{ClassRisk, DEFECT_CRITERION, DefectRisk};
+use peaks::find_peaks;
 pub use range::DebindCalibration;
 pub use slab::{ClassSample, Surface};
-use peaks::find_peaks;
 
 use super::material::ThermalMaterial;
 use super::part::PartGeometry;
@@ -223,7 +223,9 @@ pub fn debind(
             )?,
         ));
     }
-    Ok(assemble(material, &timeline, &times, &runs, part, powder_bed))
+    Ok(assemble(
+        material, &timeline, &times, &runs, part, powder_bed,
+    ))
 }
 
 fn assemble(

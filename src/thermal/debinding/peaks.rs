@@ -1,7 +1,7 @@
 //! DTG peaks: local maxima of the mass-loss rate.
 
-use super::{DebindPoint, RatePeak};
 use super::super::program::{KELVIN_OFFSET, Timeline};
+use super::{DebindPoint, RatePeak};
 
 /// Local maxima of the rate above 5 % of the highest, refined by a parabola through the three
 /// samples around each (temperature from the program at the refined time).

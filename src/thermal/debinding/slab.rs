@@ -2,10 +2,10 @@
 //! components, the species they release, transport (diffusion, pore opening, the surface skin
 //! or the powder bed) and what a sample of its state means (loss, rate, gas at the centre).
 
-use super::kinetics::Rate;
 use super::super::material::DebindingParams;
 use super::super::program::{KELVIN_OFFSET, Piece};
 use super::GAS_CONSTANT_J_PER_MOL_K;
+use super::kinetics::Rate;
 
 /// How the vented surface lets the species out.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -2,9 +2,9 @@
 //! structured Jacobian (diagonal reaction blocks, tridiagonal diffusion blocks) and its O(n)
 //! factorisation and solve (Thomas' algorithm per block).
 
+use super::super::stiff::StiffSystem;
 use super::kinetics::{df_order, f_order};
 use super::slab::SlabModel;
-use super::super::stiff::StiffSystem;
 
 /// The wall model, one slab, as a stiff system.
 /// State: `[β_0(cells)…, β_{m−1}(cells), c_0(cells)…, c_{m−1}(cells), e, τ, σ]`, `e` the mass
@@ -301,10 +301,10 @@ impl StiffSystem for Slab {
 
 #[cfg(test)]
 mod tests {
+    use super::super::slab::Surface;
     use super::*;
     use crate::thermal::ThermalMaterial;
     use crate::thermal::program::FurnaceProgram;
-    use super::super::slab::Surface;
 
     /// The structured (diagonal + tridiagonal) solve against a dense LU of a finite-difference
     /// Jacobian, in air and in a powder bed (tridiagonal β block). Without pore opening the

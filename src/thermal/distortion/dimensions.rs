@@ -176,7 +176,10 @@ impl Sintering {
             cell_mm: self.settings.cell_mm,
             material_bricks: self.field.grid.material.iter().filter(|m| **m).count(),
             dofs: self.field.dofs(),
-            cg_iterations: [self.field.stats[0].iterations, self.field.stats[1].iterations],
+            cg_iterations: [
+                self.field.stats[0].iterations,
+                self.field.stats[1].iterations,
+            ],
             solve_s: self.solve_s,
         })
     }

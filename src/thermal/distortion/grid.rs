@@ -129,7 +129,9 @@ impl Grid {
         if total > MAX_BRICKS {
             return Err(Error::input(
                 "strain-field cell",
-                format!("{cell_mm} mm cells give {total} bricks for this part (limit {MAX_BRICKS})"),
+                format!(
+                    "{cell_mm} mm cells give {total} bricks for this part (limit {MAX_BRICKS})"
+                ),
                 "use a coarser cell (a lower --fidelity)",
             ));
         }
@@ -216,7 +218,11 @@ impl Grid {
                     for dk in -1i64..=1 {
                         for dj in -1i64..=1 {
                             for di in -1i64..=1 {
-                                if std::env::var("AGG_SIX").is_ok() && di.abs() + dj.abs() + dk.abs() > 1 { continue; }
+                                if std::env::var("AGG_SIX").is_ok()
+                                    && di.abs() + dj.abs() + dk.abs() > 1
+                                {
+                                    continue;
+                                }
                                 let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
                                 if ii < 0 || jj < 0 || kk < 0 {
                                     continue;
@@ -226,7 +232,8 @@ impl Grid {
                                     continue;
                                 }
                                 let nb = self.brick(ii, jj, kk);
-                                if self.material[nb] && best.is_none_or(|(w, _)| self.weight[nb] > w)
+                                if self.material[nb]
+                                    && best.is_none_or(|(w, _)| self.weight[nb] > w)
                                 {
                                     best = Some((self.weight[nb], self.rho[nb]));
                                 }
@@ -240,7 +247,10 @@ impl Grid {
             }
         }
         for (b, rho) in add {
-            self.weight[b] = std::env::var("AGG_DIL").ok().and_then(|v| v.parse().ok()).unwrap_or(DILATION_WEIGHT);
+            self.weight[b] = std::env::var("AGG_DIL")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(DILATION_WEIGHT);
             self.rho[b] = rho;
         }
     }

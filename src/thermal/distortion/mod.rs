@@ -166,7 +166,12 @@ impl Sintering {
             field,
             frame,
             strains: [st.hollow[0], st.hollow[1], st.solid[0], st.solid[1]],
-            sds: [st.hollow_sd[0], st.hollow_sd[1], st.solid_sd[0], st.solid_sd[1]],
+            sds: [
+                st.hollow_sd[0],
+                st.hollow_sd[1],
+                st.solid_sd[0],
+                st.solid_sd[1],
+            ],
             settings: *settings,
             solve_s: t0.elapsed().as_secs_f64(),
         })

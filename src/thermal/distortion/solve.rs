@@ -15,7 +15,12 @@ use nalgebra::{Matrix3, Vector3};
 pub const CG_RTOL: f64 = 1e-7;
 /// CG iterations allowed per degree of freedom... capped (see [`Operator::solve`]).
 pub const CG_MAX_ITERATIONS: usize = 20_000;
-fn rtol() -> f64 { std::env::var("AGG_RTOL").ok().and_then(|v| v.parse().ok()).unwrap_or(CG_RTOL) }
+fn rtol() -> f64 {
+    std::env::var("AGG_RTOL")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(CG_RTOL)
+}
 
 /// One active brick: its nodes' DOF bases, weight, brick type.
 #[derive(Clone, Copy, Debug)]

@@ -9,7 +9,6 @@ use crate::thermal::debinding::DebindingResult;
 use crate::thermal::program::StageRole;
 use crate::thermal::spec;
 
-
 /// The debinding facts of SPEC §3 against `runs` (made with [`calibration_runs`], full program).
 pub fn debinding_facts(runs: &CalibrationRuns) -> Vec<Fact> {
     use FactRole::*;

@@ -1,15 +1,14 @@
 //! The debinding fit: the parameter vector, its bounds, the defect threshold, and the restarted
 //! simplex over SPEC §3's fitted subset.
 
-use super::{CalibrationRuns, K_REF_PER_S, calibration_runs, debinding_facts, objective, Fact};
 use super::simplex::nelder_mead;
+use super::{CalibrationRuns, Fact, K_REF_PER_S, calibration_runs, debinding_facts, objective};
 use crate::error::{Error, Result};
 use crate::thermal::debinding::{DebindSettings, GAS_CONSTANT_J_PER_MOL_K};
 use crate::thermal::material::{DebindingParams, ThermalMaterial};
 use crate::thermal::program::KELVIN_OFFSET;
 use crate::thermal::spec;
 use serde::Serialize;
-
 
 /// Indices of the fitted components: stearic acid, EVA deacetylation, EVA backbone.
 const SA: usize = 0;

@@ -33,7 +33,6 @@
 //! progress of the reference program (from the hollow cuboid's measured shrinkage and the 50 vol%
 //! green solids). The shrinkage table itself is SPEC's data, not fitted.
 
-
 mod debinding_facts;
 mod debinding_fit;
 mod profile_out;
@@ -149,7 +148,12 @@ pub fn calibration_runs(
     };
     // Independent runs, two at a time (the machine's cores).
     let ((tga_r, filament_r), ((full_r, hollow_r), ((air, bed), hollow_tga))) = rayon::join(
-        || rayon::join(|| run(&tga, &filament, false), || run(&study, &filament, false)),
+        || {
+            rayon::join(
+                || run(&tga, &filament, false),
+                || run(&study, &filament, false),
+            )
+        },
         || {
             rayon::join(
                 || rayon::join(|| run(&study, &full, false), || run(&study, &hollow, false)),

@@ -71,7 +71,10 @@ pub fn updated_profile(
     for (key, v) in [
         ("diffusivity_mm2_per_min", sig(d.diffusivity_mm2_per_min, 7)),
         ("skin_depth_mm", sig(d.skin_depth_mm, 7)),
-        ("skin_oxidation_ln_a_per_s", sig(d.skin_oxidation_ln_a_per_s, 8)),
+        (
+            "skin_oxidation_ln_a_per_s",
+            sig(d.skin_oxidation_ln_a_per_s, 8),
+        ),
         (
             "skin_oxidation_activation_kj_per_mol",
             d.skin_oxidation_activation_kj_per_mol,
@@ -114,7 +117,12 @@ pub fn updated_profile(
         }
     }
     if let Some(s) = s {
-        set(&mut doc, "sintering", "msc_ln_theta_mid", sig(s.msc_ln_theta_mid, 8))?;
+        set(
+            &mut doc,
+            "sintering",
+            "msc_ln_theta_mid",
+            sig(s.msc_ln_theta_mid, 8),
+        )?;
         set(&mut doc, "sintering", "msc_width", sig(s.msc_width, 7))?;
         set(
             &mut doc,
@@ -169,14 +177,24 @@ mod tests {
         assert_eq!(back.debinding.diffusivity_mm2_per_min, 2.5e-5);
         assert_eq!(back.debinding.components[0].mobility, 1.234e5);
         // Every comment line survives, and nothing but the changed keys moves.
-        let comments = |t: &str| t.lines().filter(|l| l.trim_start().starts_with('#')).count();
+        let comments = |t: &str| {
+            t.lines()
+                .filter(|l| l.trim_start().starts_with('#'))
+                .count()
+        };
         assert_eq!(comments(&text), comments(STUDY_MATERIAL_TOML));
         let changed = changed_lines(STUDY_MATERIAL_TOML, &text);
-        assert_eq!(changed.lines().filter(|l| !l.starts_with('[')).count(), 2, "{changed}");
+        assert_eq!(
+            changed.lines().filter(|l| !l.starts_with('[')).count(),
+            2,
+            "{changed}"
+        );
         // Unchanged parameters write back the same text.
         let same = updated_profile(STUDY_MATERIAL_TOML, &m.debinding, None).unwrap();
         assert_eq!(
-            ThermalMaterial::from_toml_str(&same, "t").unwrap().debinding,
+            ThermalMaterial::from_toml_str(&same, "t")
+                .unwrap()
+                .debinding,
             m.debinding
         );
     }

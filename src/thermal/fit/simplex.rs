@@ -1,6 +1,5 @@
 //! Nelder–Mead simplex minimisation.
 
-
 /// Nelder–Mead simplex minimisation (standard coefficients 1, 2, ½, ½). Returns the best point,
 /// its value and the number of evaluations. Stops when the simplex's values agree within
 /// `ftol` (absolute) or after `max_evals`.

@@ -11,7 +11,6 @@ use crate::thermal::sintering::{self, ShrinkageModel};
 use crate::thermal::spec;
 use serde::Serialize;
 
-
 /// The master sintering curve's parameters and the facts behind them.
 #[derive(Clone, Debug, Serialize)]
 pub struct SinterFit {
@@ -104,7 +103,13 @@ pub fn sintering_facts(
         ShrinkageModel::Kinetic,
         Some(&deb_full),
     )?;
-    let emp_h = sintering::predict(material, reference, &hollow, ShrinkageModel::Empirical, None)?;
+    let emp_h = sintering::predict(
+        material,
+        reference,
+        &hollow,
+        ShrinkageModel::Empirical,
+        None,
+    )?;
     let emp_f = sintering::predict(material, reference, &full, ShrinkageModel::Empirical, None)?;
     let (tl, tp) = (spec::TOTAL_HOLLOW_LD_PCT, spec::TOTAL_HOLLOW_PD_PCT);
     // 100 % infill totals are not measured: the product of SPEC's stage means, SD in quadrature.

@@ -10,13 +10,13 @@
 //! - Thermal strain `α·(T − T_room)` is followed along the way (it is what the curve shows
 //!   during heating and the contraction on cooling); final values are at room temperature.
 
+use super::super::debinding::DebindingResult;
+use super::super::material::{ShrinkageRow, SinteringParams};
+use super::super::program::{FurnaceProgram, KELVIN_OFFSET};
 use super::msc::{densification_scale, msc_progress, theta_series};
 use super::table;
 use super::{DirectionShrinkage, STAGE_COOLING, STAGE_PRESINTER, STAGE_SINTER, ShrinkagePoint};
 use super::{StageShrinkage, StructureShrinkage};
-use super::super::debinding::DebindingResult;
-use super::super::material::{ShrinkageRow, SinteringParams};
-use super::super::program::{FurnaceProgram, KELVIN_OFFSET};
 
 /// Share of the organics removed from which the debinding + pre-sintering stage counts as
 /// reached (complete).
@@ -28,7 +28,11 @@ pub(super) struct History {
     pub evaluations: usize,
 }
 
-pub(super) fn history(s: &SinteringParams, program: &FurnaceProgram, deb: &DebindingResult) -> History {
+pub(super) fn history(
+    s: &SinteringParams,
+    program: &FurnaceProgram,
+    deb: &DebindingResult,
+) -> History {
     let tl = program.timeline();
     let times: Vec<f64> = deb.curve.iter().map(|p| p.time_min * 60.0).collect();
     let (theta, evaluations) = theta_series(&tl, &times, s.msc_activation_kj_per_mol * 1e3);
@@ -36,7 +40,14 @@ pub(super) fn history(s: &SinteringParams, program: &FurnaceProgram, deb: &Debin
 }
 
 fn progress(s: &SinteringParams, theta: f64) -> f64 {
-    msc_progress(s, if theta > 0.0 { theta.ln() } else { f64::NEG_INFINITY })
+    msc_progress(
+        s,
+        if theta > 0.0 {
+            theta.ln()
+        } else {
+            f64::NEG_INFINITY
+        },
+    )
 }
 
 /// Densification progress at the end of the history.

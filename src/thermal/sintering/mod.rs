@@ -471,7 +471,8 @@ mod tests {
     #[test]
     fn explicit_empirical_is_refused_off_the_calibrated_program() {
         let m = ThermalMaterial::study();
-        let text = crate::thermal::program::STUDY_PROGRAM_TOML.replace("to_c = 1600.0", "to_c = 1590.0");
+        let text =
+            crate::thermal::program::STUDY_PROGRAM_TOML.replace("to_c = 1600.0", "to_c = 1590.0");
         let p = FurnaceProgram::from_toml_str(&text, "p1590.toml").unwrap();
         let e = ModelChoice::of(&m, &p, ShrinkageModel::Empirical, "p1590.toml")
             .unwrap_err()

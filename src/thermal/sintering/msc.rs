@@ -109,7 +109,10 @@ mod tests {
         // 0.50 / ((1 − 0.0131)²(1 − 0.012)) = 0.5196; ÷ ((1 − 0.161)²(1 − 0.185)) = 0.906
         assert!((b - 0.5196).abs() < 5e-4, "{b}");
         assert!((r - 0.9058).abs() < 2e-3, "{r}");
-        assert!((densification_scale(&m.sintering, reference_progress(&m.sintering)) - 1.0).abs() < 1e-12);
+        assert!(
+            (densification_scale(&m.sintering, reference_progress(&m.sintering)) - 1.0).abs()
+                < 1e-12
+        );
     }
 
     #[test]

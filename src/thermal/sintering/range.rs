@@ -10,10 +10,10 @@
 //! reference densification the curve interpolates between two measured facts; beyond the
 //! reference it extrapolates.
 
-use super::ShrinkageModel;
-use super::msc::{ln_theta_end_counted, msc_progress, reference_progress};
 use super::super::material::ThermalMaterial;
 use super::super::program::FurnaceProgram;
+use super::ShrinkageModel;
+use super::msc::{ln_theta_end_counted, msc_progress, reference_progress};
 use crate::error::{Error, Result};
 use serde::Serialize;
 

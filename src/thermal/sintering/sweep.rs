@@ -141,10 +141,30 @@ pub fn largest_step(points: &[SweepPoint]) -> (f64, usize) {
 pub fn figure(points: &[SweepPoint], x: &[f64], title: &str, x_label: &str) -> Figure {
     let col = |f: fn(&SweepPoint) -> f64| points.iter().map(f).collect::<Vec<_>>();
     Figure::new(title, x_label, "total linear shrinkage (%)")
-        .with(Series::new("contour only, PD", x.to_vec(), col(|p| p.hollow_pd_pct), Style::Line))
-        .with(Series::new("contour only, LD", x.to_vec(), col(|p| p.hollow_ld_pct), Style::Line))
-        .with(Series::new("100 % infill, PD", x.to_vec(), col(|p| p.solid_pd_pct), Style::Line))
-        .with(Series::new("100 % infill, LD", x.to_vec(), col(|p| p.solid_ld_pct), Style::Line))
+        .with(Series::new(
+            "contour only, PD",
+            x.to_vec(),
+            col(|p| p.hollow_pd_pct),
+            Style::Line,
+        ))
+        .with(Series::new(
+            "contour only, LD",
+            x.to_vec(),
+            col(|p| p.hollow_ld_pct),
+            Style::Line,
+        ))
+        .with(Series::new(
+            "100 % infill, PD",
+            x.to_vec(),
+            col(|p| p.solid_pd_pct),
+            Style::Line,
+        ))
+        .with(Series::new(
+            "100 % infill, LD",
+            x.to_vec(),
+            col(|p| p.solid_ld_pct),
+            Style::Line,
+        ))
 }
 
 /// The sweep rendered as SVG.

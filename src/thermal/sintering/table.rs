@@ -1,8 +1,8 @@
 //! The empirical model: SPEC §3's cuboid table per structure, direction and stage, for the
 //! program it was measured on (no kinetics at all; [`super::range`] decides where it applies).
 
-use super::{DirectionShrinkage, STAGE_COOLING, STAGE_PRESINTER, STAGE_SINTER, StageShrinkage};
 use super::super::material::{ShrinkageRow, SinteringParams};
+use super::{DirectionShrinkage, STAGE_COOLING, STAGE_PRESINTER, STAGE_SINTER, StageShrinkage};
 
 /// Total SD of a row per direction: the measured one, else the stages' in quadrature.
 pub(super) fn total_sd(r: &ShrinkageRow) -> [f64; 2] {

@@ -21,17 +21,26 @@ pub struct Lcg(u64);
 
 impl Lcg {
     pub fn new(seed: u64) -> Lcg {
-        Lcg(seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407))
+        Lcg(seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407))
     }
     /// Uniform in [-1, 1).
     pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 }
 
 fn packing(templates: Vec<BodyTemplate>, bodies: Vec<BodyRecord>) -> Packing {
-    let top = bodies.iter().flat_map(|b| b.capsules.iter()).map(|c| c.a_m.z.max(c.b_m.z) + c.radius_m).fold(0.0, f64::max);
+    let top = bodies
+        .iter()
+        .flat_map(|b| b.capsules.iter())
+        .map(|c| c.a_m.z.max(c.b_m.z) + c.radius_m)
+        .fold(0.0, f64::max);
     Packing {
         templates,
         container: Container {
@@ -43,7 +52,11 @@ fn packing(templates: Vec<BodyTemplate>, bodies: Vec<BodyRecord>) -> Packing {
             floor_force_n: 0.0,
         },
         contacts: vec![],
-        stats: RunStats { bodies: bodies.len(), bed_height_m: top, ..Default::default() },
+        stats: RunStats {
+            bodies: bodies.len(),
+            bed_height_m: top,
+            ..Default::default()
+        },
         bodies,
         scene: SceneConfig::spec(SceneKind::Pour),
     }
@@ -53,7 +66,13 @@ fn packing(templates: Vec<BodyTemplate>, bodies: Vec<BodyRecord>) -> Packing {
 /// container, 8 layers from the floor with layer 4 left out (the empty [`GAP_MM`]).
 pub fn sphere_packing() -> Packing {
     let r = SPHERE_D_MM / 2.0;
-    let t = BodyTemplate::from_capsules("sphere", &[Capsule::new(Vec3::zeros(), Vec3::zeros(), r)], 1000.0, Resolution::Coarse).unwrap();
+    let t = BodyTemplate::from_capsules(
+        "sphere",
+        &[Capsule::new(Vec3::zeros(), Vec3::zeros(), r)],
+        1000.0,
+        Resolution::Coarse,
+    )
+    .unwrap();
     let mut rng = Lcg::new(7);
     let mut bodies = Vec::new();
     for k in 0..8 {
@@ -62,7 +81,10 @@ pub fn sphere_packing() -> Packing {
         }
         for i in -3i32..=3 {
             for j in -3i32..=3 {
-                let (x, y) = (i as f64 * PITCH_MM + 0.3 * rng.next(), j as f64 * PITCH_MM + 0.3 * rng.next());
+                let (x, y) = (
+                    i as f64 * PITCH_MM + 0.3 * rng.next(),
+                    j as f64 * PITCH_MM + 0.3 * rng.next(),
+                );
                 let z = r + 0.4 + k as f64 * PITCH_MM + 0.3 * rng.next();
                 if (x * x + y * y).sqrt() + r + 0.3 > RADIUS_MM {
                     continue;
@@ -77,7 +99,11 @@ pub fn sphere_packing() -> Packing {
                     angular_velocity_rad_per_s: Vec3::zeros(),
                     mass_kg: t.mass_kg,
                     volume_m3: t.volume_m3,
-                    capsules: vec![WorldCapsule { a_m: p, b_m: p, radius_m: r * 1e-3 }],
+                    capsules: vec![WorldCapsule {
+                        a_m: p,
+                        b_m: p,
+                        radius_m: r * 1e-3,
+                    }],
                 });
             }
         }
@@ -87,7 +113,17 @@ pub fn sphere_packing() -> Packing {
 
 /// Tetrapods (AR 3, 733 mm³) at the points of a jittered lattice, randomly turned.
 pub fn tetrapod_packing() -> Packing {
-    let shape = aggfab::geometry::resolve(ShapeKind::Tetrapod, &ShapeRequest { ar: Some(3.0), volume_mm3: Some(733.0), ..Default::default() }, None, Resolution::Coarse).unwrap();
+    let shape = aggfab::geometry::resolve(
+        ShapeKind::Tetrapod,
+        &ShapeRequest {
+            ar: Some(3.0),
+            volume_mm3: Some(733.0),
+            ..Default::default()
+        },
+        None,
+        Resolution::Coarse,
+    )
+    .unwrap();
     let t = BodyTemplate::from_shape(&shape, 1000.0, Resolution::Coarse).unwrap();
     let com = t.com_shape_m * 1e3;
     let mut rng = Lcg::new(11);
@@ -96,7 +132,11 @@ pub fn tetrapod_packing() -> Packing {
     for k in 0..4 {
         for i in -1i32..=1 {
             for j in -1i32..=1 {
-                let c = Vec3::new(i as f64 * pitch + rng.next(), j as f64 * pitch + rng.next(), 10.0 + k as f64 * pitch + rng.next());
+                let c = Vec3::new(
+                    i as f64 * pitch + rng.next(),
+                    j as f64 * pitch + rng.next(),
+                    10.0 + k as f64 * pitch + rng.next(),
+                );
                 let axis = Vec3::new(rng.next(), rng.next(), rng.next() + 0.1).normalize();
                 let q = Quat::from_axis_angle(&axis, 3.0 * rng.next());
                 let m = q.matrix();
@@ -105,7 +145,11 @@ pub fn tetrapod_packing() -> Packing {
                     .iter()
                     .map(|cap| {
                         let f = |p: Vec3| (c + m * (p - com)) * 1e-3;
-                        WorldCapsule { a_m: f(cap.a()), b_m: f(cap.b()), radius_m: cap.radius_mm * 1e-3 }
+                        WorldCapsule {
+                            a_m: f(cap.a()),
+                            b_m: f(cap.b()),
+                            radius_m: cap.radius_mm * 1e-3,
+                        }
                     })
                     .collect();
                 bodies.push(BodyRecord {
