@@ -72,7 +72,7 @@ impl Sim {
         let fric = self.features.pair_tangential_history;
         let pairs = &self.nl.pairs;
         let bounds = &self.nl.chunks;
-        let work = |c: usize,
+        let work = |_item: usize,
                     start: usize,
                     oc: &mut [PairOut],
                     hc: &mut [Vec3],
@@ -88,7 +88,6 @@ impl Sim {
                     st.max_pair = (start + p.pair) as u32;
                 }
             };
-            let _ = c;
             // The model's branches are taken once per item, not per pair.
             match (fric, rot) {
                 (true, _) => eval_pairs::<true, true>(
