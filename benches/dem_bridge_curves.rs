@@ -185,6 +185,8 @@ fn run(job: &Job, threads: usize) -> Record {
         powder_bed: false,
         resolution: Resolution::Standard,
         strength_options: StrengthOptions::of(StrengthModel::Fast),
+        checkpoint: None,
+        checkpoint_every_s: 60.0,
     };
     let v = validate(&req, None).unwrap_or_else(|e| panic!("{}: {e}", job.case));
     let wall_s = t0.elapsed().as_secs_f64();

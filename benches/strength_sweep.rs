@@ -70,6 +70,8 @@ fn packed(kind: ShapeKind, req: ShapeRequest, count: usize) -> Packed {
         powder_bed: false,
         resolution: Resolution::Standard,
         strength_options: StrengthOptions::of(StrengthModel::Fast),
+        checkpoint: None,
+        checkpoint_every_s: 60.0,
     };
     pack(&r, None).expect("pack")
 }

@@ -103,6 +103,14 @@ pub struct ValidateArgs {
     /// no design-load piston)
     #[arg(long = "load-model", value_enum)]
     pub load_model: Option<LoadModel>,
+    /// Write the DEM state to FILE every --checkpoint-every seconds; if FILE already holds a
+    /// checkpoint of this very scene (same flags, profile and seed), the run resumes from it
+    /// (default: none)
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Wall-clock seconds between checkpoints
+    #[arg(long = "checkpoint-every", value_name = "S", default_value_t = 60.0)]
+    pub checkpoint_every_s: f64,
     /// DEM worker threads (default: all cores; the result does not depend on it)
     #[arg(long)]
     pub threads: Option<usize>,
@@ -281,6 +289,18 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         None => study_strength(),
     };
     aggfab::error::require_positive("--design-load-kpa", args.design_load_kpa, "kPa")?;
+    aggfab::error::require_positive("--checkpoint-every", args.checkpoint_every_s, "s")?;
+    if let Some(ck) = &args.checkpoint {
+        let inputs: Vec<&Path> = args
+            .body
+            .capsules
+            .iter()
+            .chain(args.profile.iter())
+            .chain(args.sintered_from.iter())
+            .map(|p| p.as_path())
+            .collect();
+        aggfab::output::refuse_input_overwrite(ck, &inputs)?;
+    }
     if let Some(0) = args.count {
         return Err(Error::input("--count", "0 bodies", "give at least 1"));
     }
@@ -328,6 +348,8 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         powder_bed: args.powder_bed,
         resolution: Resolution::Standard,
         strength_options: strength_options(&args),
+        checkpoint: args.checkpoint.clone(),
+        checkpoint_every_s: args.checkpoint_every_s,
     };
     if let Some(dir) = &args.lammps_deck {
         return super::lammps::write(dir, &args, &req);

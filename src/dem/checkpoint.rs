@@ -3,7 +3,7 @@
 //! stored exactly — f64 bit patterns — and the trajectory does not depend on when the
 //! neighbour list is rebuilt or on the thread count).
 //!
-//! Format: the magic line `AGGFAB-DEM-CHECKPOINT v2\n`, then a postcard (serde) encoding of
+//! Format: the magic line `AGGFAB-DEM-CHECKPOINT v3\n`, then a postcard (serde) encoding of
 //! [`Checkpoint`].
 
 use super::Fidelity;
@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-const MAGIC: &[u8] = b"AGGFAB-DEM-CHECKPOINT v2\n";
+const MAGIC: &[u8] = b"AGGFAB-DEM-CHECKPOINT v3\n";
 
 /// Everything a run needs to continue.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -39,17 +39,19 @@ pub fn write(path: &Path, ck: &Checkpoint, inputs: &[PathBuf]) -> Result<()> {
 /// Reads a checkpoint; a file that is not one, or is truncated, is an input error.
 pub fn read(path: &Path) -> Result<Checkpoint> {
     let bytes = std::fs::read(path).map_err(|e| Error::unreadable(path, &e))?;
-    if bytes.starts_with(b"AGGFAB-DEM-CHECKPOINT v1\n") {
+    if bytes.starts_with(b"AGGFAB-DEM-CHECKPOINT v1\n")
+        || bytes.starts_with(b"AGGFAB-DEM-CHECKPOINT v2\n")
+    {
         return Err(Error::input(
             path.display().to_string(),
-            "is a checkpoint of an older aggfab (v1: before the piston's overlap guard); it cannot be resumed by this version",
+            "is a checkpoint of an older aggfab (v1: before the piston's overlap guard; v2: before the staged lattice release); it cannot be resumed by this version",
             "start the run again (its inputs are unchanged)",
         ));
     }
     let Some(body) = bytes.strip_prefix(MAGIC) else {
         return Err(Error::input(
             path.display().to_string(),
-            "is not an aggfab DEM checkpoint (v2)",
+            "is not an aggfab DEM checkpoint (v3)",
             "give a file written by `aggfab pack --checkpoint FILE`",
         ));
     };

@@ -131,6 +131,11 @@ pub struct ValidateRequest {
     pub resolution: Resolution,
     /// How the verdict computes each particle's stress.
     pub strength_options: StrengthOptions,
+    /// Write the DEM state here periodically; a file already there from this very scene is
+    /// resumed ([`dem::scene::run_or_resume_scene`]).
+    pub checkpoint: Option<PathBuf>,
+    /// Wall-clock seconds between checkpoints.
+    pub checkpoint_every_s: f64,
 }
 
 /// Everything a validation produced.
@@ -343,13 +348,13 @@ pub fn pack(
         threads: req.threads,
         seed: req.seed,
         fidelity: req.fidelity,
-        checkpoint: None,
-        checkpoint_interval_s: 60.0,
+        checkpoint: req.checkpoint.clone(),
+        checkpoint_interval_s: req.checkpoint_every_s,
         vtk_dir: None,
         progress,
         inputs: req.profile.iter().cloned().collect(),
     };
-    let packing = dem::run_scene(&cfg, &BodySpec::single(template, count), opts)?;
+    let packing = dem::scene::run_or_resume_scene(&cfg, &BodySpec::single(template, count), opts)?;
     Ok(Packed {
         body_name: name,
         sintered,

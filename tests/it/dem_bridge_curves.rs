@@ -48,6 +48,8 @@ fn pour_porosity(profile: &Path, ar: f64, seed: u64) -> (f64, f64) {
         powder_bed: false,
         resolution: Resolution::Standard,
         strength_options: StrengthOptions::of(StrengthModel::Fast),
+        checkpoint: None,
+        checkpoint_every_s: 60.0,
     };
     let p = pack(&req, None).unwrap();
     assert_eq!(p.packing.stats.bodies, BODIES);

@@ -65,6 +65,8 @@ fn request(shape: geometry::Shape, count: usize, profile: &str, seed: u64) -> Va
         powder_bed: false,
         resolution: Resolution::Standard,
         strength_options: StrengthOptions::of(StrengthModel::Fast),
+        checkpoint: None,
+        checkpoint_every_s: 60.0,
     }
 }
 

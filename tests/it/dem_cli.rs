@@ -88,7 +88,7 @@ fn bad_flags_fail_cleanly() {
     }
     let dir = tempfile::tempdir().unwrap();
     let junk = dir.path().join("junk.ckpt");
-    std::fs::write(&junk, b"AGGFAB-DEM-CHECKPOINT v2\n\x01\x02").unwrap();
+    std::fs::write(&junk, b"AGGFAB-DEM-CHECKPOINT v3\n\x01\x02").unwrap();
     let o = aggfab()
         .args(["pack", "--resume"])
         .arg(&junk)

@@ -8,6 +8,7 @@ mod dem_bridge_lammps;
 mod dem_cli;
 mod dem_contacts;
 mod dem_physics;
+mod dem_presets;
 mod dem_scenes;
 mod flow_cli;
 mod flow_lbm;

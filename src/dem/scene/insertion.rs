@@ -162,6 +162,12 @@ pub struct LatticeFill {
     pub top_m: f64,
     /// Site spacing, m.
     pub spacing_m: f64,
+    /// Sites per layer: draw `k` sits in layer `k / layer_len`.
+    pub layer_len: usize,
+    /// Farthest a body reaches from its centre of mass (largest size), m.
+    pub reach_m: f64,
+    /// Free gap between neighbouring sites' reach spheres, m.
+    pub gap_m: f64,
 }
 
 /// The lattice fill of a compression scene (the DEM run and the LAMMPS deck writer both start
@@ -244,5 +250,8 @@ pub fn lattice_fill(
         draws,
         top_m: top,
         spacing_m: a,
+        layer_len: layer.len(),
+        reach_m: reach,
+        gap_m: c.lattice_gap_dp * dp,
     })
 }

@@ -13,6 +13,7 @@
 pub mod insertion;
 pub mod preset;
 pub mod profile;
+pub mod release;
 pub mod run;
 pub mod time_step;
 
@@ -157,6 +158,46 @@ pub fn run_scene(cfg: &SceneConfig, spec: &BodySpec, mut opts: RunOptions) -> Re
 /// Resumes a checkpointed run to the finished packing.
 pub fn resume_scene(path: &Path, mut opts: RunOptions) -> Result<Packing> {
     let ck = checkpoint::read(path)?;
+    let mut run = SceneRun::from_checkpoint(ck)?;
+    let threads = opts.threads;
+    with_pool(threads, move |n| {
+        run.run(&mut opts, None)?;
+        Ok(run.packing(n))
+    })?
+}
+
+/// Runs a scene to the finished packing, continuing from the checkpoint at `opts.checkpoint`
+/// when that file exists and holds this very scene (same profile, bodies, seed and preset):
+/// a long `validate` killed half-way resumes where its last checkpoint left it. A checkpoint of
+/// another scene is an error, never silently restarted over.
+pub fn run_or_resume_scene(
+    cfg: &SceneConfig,
+    spec: &BodySpec,
+    opts: RunOptions,
+) -> Result<Packing> {
+    let Some(path) = opts.checkpoint.clone().filter(|p| p.exists()) else {
+        return run_scene(cfg, spec, opts);
+    };
+    let ck = checkpoint::read(&path)?;
+    let differs = if ck.cfg != *cfg {
+        Some("scene profile")
+    } else if postcard::to_stdvec(&ck.spec).ok() != postcard::to_stdvec(spec).ok() {
+        Some("bodies")
+    } else if ck.scene.seed != opts.seed {
+        Some("seed")
+    } else if ck.fidelity != opts.fidelity {
+        Some("fidelity")
+    } else {
+        None
+    };
+    if let Some(what) = differs {
+        return Err(Error::input(
+            path.display().to_string(),
+            format!("is a checkpoint of another scene (its {what} differs from this run's)"),
+            "delete it, or give another --checkpoint path, to start this run afresh",
+        ));
+    }
+    let mut opts = opts;
     let mut run = SceneRun::from_checkpoint(ck)?;
     let threads = opts.threads;
     with_pool(threads, move |n| {

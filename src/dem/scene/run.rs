@@ -12,8 +12,9 @@
 //! threshold: the contact forces are then elastic (the dashpots carry next to nothing) and in
 //! equilibrium with the load, which is what a strength check needs.
 
-use super::insertion::{lattice_fill, pour_batch};
+use super::insertion::{LatticeFill, lattice_fill, pour_batch};
 use super::profile::{SceneConfig, SceneKind};
+use super::release::ReleaseState;
 use super::time_step::{TimeStep, time_step, time_step_with};
 use super::{BodySpec, Progress, RunOptions};
 use crate::dem::checkpoint::{self, Checkpoint};
@@ -124,6 +125,8 @@ pub struct SceneState {
     pub settled: bool,
     pub stop_reason: String,
     pub seed: u64,
+    /// The compression lattice's staged release ([`super::release`]).
+    pub release: ReleaseState,
 }
 
 /// A scene being run.
@@ -134,6 +137,8 @@ pub struct SceneRun {
     pub state: SceneState,
     pub fidelity: Fidelity,
     ts: TimeStep,
+    /// The compression's lattice (drawn once from the seed; not stored in checkpoints).
+    lattice: Option<LatticeFill>,
 }
 
 impl SceneRun {
@@ -225,6 +230,7 @@ impl SceneRun {
             settled: false,
             stop_reason: String::new(),
             seed,
+            release: ReleaseState::default(),
         };
         Ok(SceneRun {
             cfg,
@@ -233,6 +239,7 @@ impl SceneRun {
             state,
             fidelity,
             ts,
+            lattice: None,
         })
     }
 
@@ -275,44 +282,47 @@ impl SceneRun {
         Ok(())
     }
 
-    /// Compression scene: all bodies from [`lattice_fill`], then the settle time.
-    fn fill_lattice(&mut self) -> Result<()> {
+    /// Compression scene: the bodies of [`lattice_fill`], released layer by layer
+    /// ([`super::release`]); once all are in, the settle time from the last layer's height.
+    /// Returns true when every layer is released.
+    fn fill_lattice(&mut self) -> Result<bool> {
         let Some(c) = self.cfg.compress().cloned() else {
             return Err(Error::Internal("a lattice fill in a pour scene".into()));
         };
-        let fill = lattice_fill(
-            &self.cfg,
-            &self.spec,
-            self.state.seed,
-            self.state.container_radius_m,
-        )?;
-        for d in fill.draws {
-            self.sim.add_body(
-                d.template,
-                d.scale,
-                d.position_m,
-                d.orientation,
-                d.velocity_m_per_s,
-                Vec3::zeros(),
-            )?;
-        }
+        let fill = match self.lattice.take() {
+            Some(f) => f,
+            None => lattice_fill(
+                &self.cfg,
+                &self.spec,
+                self.state.seed,
+                self.state.container_radius_m,
+            )?,
+        };
         let n = self.spec.count;
-        self.state.inserted = n;
-        let g = self.cfg.time.gravity_m_per_s2.max(1e-9);
-        self.state.settle_until_s =
-            self.sim.time_s() + c.settle_time_factor * (2.0 * fill.top_m / g).sqrt();
-        let rc = self.state.container_radius_m;
-        let diameter = 2.0 * rc;
-        let packed_height =
-            n as f64 * self.spec.templates[0].volume_m3 / (0.6 * std::f64::consts::PI * rc * rc);
-        if packed_height < 2.0 * diameter {
-            self.state.warnings.push(format!(
-                "the packing will be about {:.0} mm high, less than 2 × the diameter {:.0} mm that SPEC §4 asks for: raise --count",
-                packed_height * 1e3,
-                diameter * 1e3
-            ));
+        if self.state.release.layers == 0 {
+            let rc = self.state.container_radius_m;
+            let diameter = 2.0 * rc;
+            let packed_height = n as f64 * self.spec.templates[0].volume_m3
+                / (0.6 * std::f64::consts::PI * rc * rc);
+            if packed_height < 2.0 * diameter {
+                self.state.warnings.push(format!(
+                    "the packing will be about {:.0} mm high, less than 2 × the diameter {:.0} mm that SPEC §4 asks for: raise --count",
+                    packed_height * 1e3,
+                    diameter * 1e3
+                ));
+            }
         }
-        Ok(())
+        let done = self.release_lattice_layers(&fill);
+        let top_m = fill.top_m;
+        self.lattice = Some(fill);
+        if !done? {
+            return Ok(false);
+        }
+        let g = self.cfg.time.gravity_m_per_s2.max(1e-9);
+        let top = top_m - self.state.release.last_lowered_m;
+        self.state.settle_until_s =
+            self.sim.time_s() + c.settle_time_factor * (2.0 * top / g).sqrt();
+        Ok(true)
     }
 
     fn total_estimate_s(&self) -> f64 {
@@ -488,9 +498,10 @@ impl SceneRun {
                     }
                 }
                 SceneKind::Compress => {
-                    self.fill_lattice()?;
-                    self.state.phase = Phase::Settle;
-                    self.state.phase_start_s = t;
+                    if self.fill_lattice()? {
+                        self.state.phase = Phase::Settle;
+                        self.state.phase_start_s = t;
+                    }
                 }
             },
             Phase::Settle => {
@@ -713,6 +724,7 @@ impl SceneRun {
             state: c.scene,
             fidelity: c.fidelity,
             ts,
+            lattice: None,
         };
         run.ts.dt_s = run.sim.params.dt_s;
         Ok(run)

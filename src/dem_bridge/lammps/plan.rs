@@ -175,6 +175,22 @@ pub fn plan_scene(
             let dp = spec.dp_min_m();
             let len = spec.length_max_m() * (1.0 + cfg.particles.polydispersity);
             let fill = lattice_fill(cfg, spec, seed, rc)?;
+            let release = scene::release::plan(cfg, spec, &fill);
+            if scene::release::is_staged(&release, &fill) {
+                // aggfab releases such a lattice layer by layer as the bed below lands
+                // (dem::scene::release); a deck fixes every insertion in advance and would drop
+                // the whole lattice, whose impacts overlap past any physical meaning.
+                return Err(Error::input(
+                    "--lammps-deck",
+                    format!(
+                        "this compression's lattice is {:.2} m tall: its top layers would hit the bed at {:.1} m/s, and aggfab releases it in stages (each layer at most {:.0} mm above the landed bed), which a LAMMPS deck cannot replay",
+                        fill.top_m,
+                        release.lattice_impact_m_per_s,
+                        release.drop_height_m * 1e3
+                    ),
+                    "write the deck for fewer bodies or a wider cylinder (a lattice lower than the drop height), or run the scene in aggfab",
+                ));
+            }
             let top = fill.top_m;
             let bodies: Vec<Insertion> = fill
                 .draws

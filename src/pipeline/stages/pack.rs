@@ -68,6 +68,8 @@ pub(super) fn validate_request(scene: &Scene, sinter: &SinterResult) -> Result<V
         powder_bed: scene.furnace.powder_bed,
         resolution: p.geometry,
         strength_options: crate::dem_bridge::verdict::StrengthOptions::of(p.strength),
+        checkpoint: None,
+        checkpoint_every_s: 60.0,
     })
 }
 

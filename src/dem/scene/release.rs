@@ -1,0 +1,174 @@
+//! The compression's lattice, released layer by layer so that no body falls farther than a
+//! safe drop height (issue 16).
+//!
+//! SPEC §4 puts every body of a compression on a lattice (sites one particle length plus
+//! 1.5 dp apart) and lets it fall. For compact bodies the lattice is little taller than the
+//! bed; for slender ones it is many times taller: a star of L/dp 11 fills 1.3 % of its lattice
+//! cell, so the 1,100 stars of `validate --shape star --ar 11 --dp 5 --scene compress` stacked
+//! 8 m high, their top layers hit the bed at 12.5 m/s and one tip-to-tip impact overlapped
+//! 0.30 dp, a blow-up. An impact's overlap `δ = v·sqrt(m_tip/k)` is set by its speed and the
+//! contact stiffness, not by the time step, so no dt cures it.
+//!
+//! The cure keeps SPEC's lattice and its draws (sites, sizes, orientations and velocities, in
+//! order) and only holds layers back: layer `k` is released once it fits above every body
+//! already present, at its lattice height or lowered to at most the safe drop height above the
+//! bed's top (the highest body that has landed). The safe drop height is that of a fall whose
+//! central impact between the two heaviest bodies overlaps the scene's `overlap_limit_dp`
+//! (SPEC: 0.05 dp), and at least one lattice spacing. A lattice lower than that height is
+//! released whole at t = 0: SPEC's protocol, unchanged.
+
+use super::BodySpec;
+use super::insertion::LatticeFill;
+use super::profile::SceneConfig;
+use super::run::SceneRun;
+use crate::dem::Vec3;
+use crate::error::Result;
+use serde::{Deserialize, Serialize};
+
+/// Steps between two checks for a layer to release (a check costs one pass over the bodies).
+pub const RELEASE_CHECK_STEPS: u64 = 20;
+
+/// Where the staged release is (part of the checkpointed scene state).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ReleaseState {
+    /// Layers released so far.
+    pub layers: usize,
+    /// Time each released layer was released at, s.
+    pub release_s: Vec<f64>,
+    /// How far the last released layer was lowered below its lattice height, m.
+    pub last_lowered_m: f64,
+    /// Layers released after t = 0 (0: SPEC's lattice, released whole).
+    pub staged_layers: usize,
+}
+
+/// The numbers of a staged release, derived from the scene (not stored).
+#[derive(Clone, Copy, Debug)]
+pub struct ReleasePlan {
+    /// Largest fall of a layer's lowest point onto the bed's top, m.
+    pub drop_height_m: f64,
+    /// Free-fall impact speed at the top of SPEC's whole lattice, m/s (for the note).
+    pub lattice_impact_m_per_s: f64,
+}
+
+/// Speed change, m/s, that tells a body that has touched something from one in free fall
+/// (free flight under gravity is integrated exactly to rounding).
+pub const LANDED_DV_M_PER_S: f64 = 0.01;
+
+/// The drop height at which a central impact between the two heaviest bodies, arriving with
+/// the lattice's largest random speed on top of the fall, overlaps `overlap_limit_dp`·dp:
+/// `v = limit·dp·sqrt(k/m_ij)` with the pair spring `kn/2` (SPEC §4) and `m_ij = m/2`.
+/// Damping is ignored (it only lowers the overlap); a body struck off its centre responds with
+/// less mass and overlaps less.
+pub fn safe_drop_height_m(cfg: &SceneConfig, spec: &BodySpec) -> f64 {
+    let poly = cfg.particles.polydispersity;
+    let m_max = spec.templates.iter().map(|t| t.mass_kg).fold(0.0, f64::max) * (1.0 + poly).powi(3);
+    let (limit_dp, vm) = cfg
+        .compress()
+        .map_or((0.05, 0.0), |c| (c.overlap_limit_dp, c.speed_max_m_per_s));
+    let k_pair = 0.5 * cfg.law().kn_n_per_m;
+    let dp = spec.dp_min_m() * (1.0 - poly);
+    let v_allow = limit_dp * dp * (k_pair / (0.5 * m_max)).sqrt();
+    let v_fall = (v_allow - vm * 3f64.sqrt()).max(0.0);
+    v_fall * v_fall / (2.0 * cfg.time.gravity_m_per_s2.max(1e-9))
+}
+
+/// The plan of the staged release of `fill`.
+pub fn plan(cfg: &SceneConfig, spec: &BodySpec, fill: &LatticeFill) -> ReleasePlan {
+    let g = cfg.time.gravity_m_per_s2.max(1e-9);
+    // Never less than the lattice gap, so that a layer fits above a bed at rest. Heavy, slender
+    // bodies reach this floor (at SPEC's kn even the lattice's random speeds alone overlap
+    // them more than 0.05 dp); their impacts are measured in docs/dem.md.
+    let drop = safe_drop_height_m(cfg, spec).max(fill.gap_m);
+    ReleasePlan {
+        drop_height_m: drop,
+        lattice_impact_m_per_s: (2.0 * g * fill.top_m).sqrt(),
+    }
+}
+
+/// True when `fill` is not released whole at t = 0 (its top layer sits higher than the drop
+/// height above the floor).
+pub fn is_staged(plan: &ReleasePlan, fill: &LatticeFill) -> bool {
+    fill.top_m - 2.0 * fill.reach_m > plan.drop_height_m
+}
+
+/// The highest point of body `i`'s capsules, m.
+fn body_top_m(run: &SceneRun, i: usize) -> f64 {
+    run.sim
+        .body_capsules(i)
+        .iter()
+        .map(|c| c.a.z.max(c.b.z) + c.radius)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+impl SceneRun {
+    /// Releases every lattice layer that may go now. Returns true once all are released.
+    pub(super) fn release_lattice_layers(&mut self, fill: &LatticeFill) -> Result<bool> {
+        let n_layers = fill.draws.len().div_ceil(fill.layer_len.max(1));
+        if self.state.release.layers >= n_layers {
+            return Ok(true);
+        }
+        let t = self.sim.time_s();
+        let first = self.state.release.layers == 0;
+        if !first && self.sim.steps() % RELEASE_CHECK_STEPS != 0 {
+            return Ok(false);
+        }
+        let plan = plan(&self.cfg, &self.spec, fill);
+        // The bed's top (the floor while nothing has landed) and the top of everything present.
+        // A body has landed once its vertical speed is no longer that of free fall from its
+        // release (a frictionless wall leaves it unchanged) and it moves slower than half its
+        // free-fall speed (a grazing touch in flight does not slow it that much).
+        let g = Vec3::new(0.0, 0.0, -self.cfg.time.gravity_m_per_s2);
+        let (mut bed_top, mut all_top) = (0.0f64, f64::NEG_INFINITY);
+        for i in 0..self.sim.n_bodies() {
+            let top = body_top_m(self, i);
+            all_top = all_top.max(top);
+            let since = t - self.state.release.release_s[i / fill.layer_len];
+            let ballistic = fill.draws[i].velocity_m_per_s + g * since;
+            let v = self.sim.velocity(i);
+            if (v.z - ballistic.z).abs() > LANDED_DV_M_PER_S && v.norm() < 0.5 * ballistic.norm() {
+                bed_top = bed_top.max(top);
+            }
+        }
+        while self.state.release.layers < n_layers {
+            let k = self.state.release.layers;
+            let draws =
+                &fill.draws[k * fill.layer_len..((k + 1) * fill.layer_len).min(fill.draws.len())];
+            let site_bottom = draws[0].position_m.z - fill.reach_m;
+            let bottom = site_bottom.min(bed_top + plan.drop_height_m);
+            if all_top + 0.5 * fill.gap_m > bottom {
+                break;
+            }
+            let lower = site_bottom - bottom;
+            for d in draws {
+                self.sim.add_body(
+                    d.template,
+                    d.scale,
+                    d.position_m - Vec3::new(0.0, 0.0, lower),
+                    d.orientation,
+                    d.velocity_m_per_s,
+                    Vec3::zeros(),
+                )?;
+            }
+            self.state.inserted += draws.len();
+            self.state.release.layers += 1;
+            self.state.release.release_s.push(t);
+            self.state.release.last_lowered_m = lower;
+            if t > 0.0 {
+                self.state.release.staged_layers += 1;
+            }
+            all_top = all_top.max(bottom + 2.0 * fill.reach_m);
+        }
+        let done = self.state.release.layers >= n_layers;
+        if done && self.state.release.staged_layers > 0 {
+            self.state.warnings.push(format!(
+                "the lattice was released in stages ({} of {n_layers} layers after t = 0, each at most {:.0} mm above the bed's top): SPEC's lattice is {:.2} m tall and its top layers would hit the bed at {:.1} m/s, overlapping more than {:.2} dp",
+                self.state.release.staged_layers,
+                plan.drop_height_m * 1e3,
+                fill.top_m,
+                plan.lattice_impact_m_per_s,
+                self.cfg.compress().map_or(0.05, |c| c.overlap_limit_dp)
+            ));
+        }
+        Ok(done)
+    }
+}

@@ -1,0 +1,119 @@
+//! Every preset runs every study scene (issue 16 §4): the most slender study shape (the star
+//! of L/dp 11) and the stiffest (the near-spherical tetrapod AR 1.1: four short capsules, the
+//! lightest body per contact) through a compression at `fast`, `standard` and `paper`, on
+//! small beds.
+
+use aggfab::dem::BodyTemplate;
+use aggfab::dem::scene::{
+    BodySpec, Fidelity, Phase, RunOptions, SceneConfig, SceneKind, SceneRun, in_pool, run_scene,
+};
+use aggfab::geometry::{Resolution, Shape, ShapeKind};
+
+fn template(kind: ShapeKind, ar: f64, dp_mm: f64, density: f64) -> BodyTemplate {
+    let s = Shape::build(kind, ar, dp_mm).unwrap();
+    BodyTemplate::from_shape(&s, density, Resolution::Standard).unwrap()
+}
+
+/// Runs a compression to the end of its settle (the piston's overlaps are the guard's, tested
+/// in dem_scenes.rs). Returns (largest overlap / dp, layers released after t = 0, warnings).
+fn settle(cfg: &SceneConfig, spec: &BodySpec, f: Fidelity) -> (f64, usize, Vec<String>) {
+    let cfg = cfg.with_preset(f);
+    in_pool(Some(1), move |_| {
+        let mut run = SceneRun::new(&cfg, spec, 1, f).unwrap();
+        let mut opts = RunOptions::default();
+        while matches!(run.state.phase, Phase::Insert | Phase::Settle) {
+            if run.run(&mut opts, Some(5000)).unwrap() {
+                break;
+            }
+        }
+        (
+            run.sim.max_overlap_dp_run(),
+            run.state.release.staged_layers,
+            run.state.warnings.clone(),
+        )
+    })
+    .unwrap()
+}
+
+/// A cylinder of 200 mm holds one star of L/dp 11 (reach 33 mm at the largest size) per
+/// lattice layer: 12 stars stack SPEC's lattice 0.9 m high. Alumina's density (3950 kg/m³) at
+/// SPEC's kn = 1e5 N/m makes the star the softest case of the study per unit mass.
+const NARROW: &str = "[scene]\nkind = \"compress\"\n[particles]\ndensity_kg_per_m3 = 3950.0\n\
+    [container]\ndiameter_mm = 200.0\n[compress]\nsettle_time_factor = 0.5\n";
+
+#[test]
+fn the_slender_star_settles_at_every_preset_without_a_hard_impact() {
+    // Before the staged release, `validate --shape star --ar 11 --dp 5 --scene compress` at
+    // standard stacked its 2,550 stars 20 m high and blew up at t = 1.27 s (a tip hit at
+    // 12.5 m/s, overlap 0.30 dp). With the release, the lattice comes down layer by layer at
+    // most the lattice gap above the landed bed.
+    let cfg = SceneConfig::parse(NARROW, "narrow", Some(SceneKind::Compress)).unwrap();
+    let spec = BodySpec::single(template(ShapeKind::Star, 11.0, 5.0, 3950.0), 12);
+    let mut staged_overlaps = Vec::new();
+    for f in [Fidelity::Fast, Fidelity::Standard, Fidelity::Paper] {
+        let (overlap, staged, warnings) = settle(&cfg, &spec, f);
+        // Measured: 0.076 (fast), 0.082 (standard), 0.087 (paper) with 24 stars; the SPEC
+        // random speeds (±0.25 m/s per component) alone overlap this heavy star ~0.05 dp at
+        // SPEC's kn, so 0.05 is out of reach; 0.15 is half the blow-up limit.
+        assert!(overlap < 0.15, "{f:?}: largest overlap {overlap:.3} dp");
+        assert!(staged >= 8, "{f:?}: only {staged} layers staged");
+        assert!(
+            warnings.iter().any(|w| w.contains("released in stages")),
+            "{f:?}: the staged release is reported: {warnings:?}"
+        );
+        staged_overlaps.push(overlap);
+    }
+    // The cause, shown: the same lattice released whole (a drop limit above its height, by an
+    // overlap allowance of 10 dp) hits the bed far harder.
+    let whole = SceneConfig::parse(
+        &format!("{NARROW}overlap_limit_dp = 10.0\n"),
+        "whole",
+        Some(SceneKind::Compress),
+    )
+    .unwrap();
+    let (overlap, staged, _) = settle(&whole, &spec, Fidelity::Fast);
+    assert_eq!(staged, 0);
+    assert!(
+        overlap > 1.5 * staged_overlaps[0],
+        "whole lattice {overlap:.3} dp against staged {:.3} dp",
+        staged_overlaps[0]
+    );
+}
+
+#[test]
+fn the_stiff_near_sphere_compresses_to_the_piston_at_every_preset() {
+    // The tetrapod AR 1.1 at SPEC's compression parameters in a 10 L cylinder: its short lattice
+    // is released whole (SPEC's protocol unchanged), and the piston reaches its force.
+    let text = "[scene]\nkind = \"compress\"\n[compress]\nsettle_time_factor = 0.5\ntarget_force_n = 10.0\nhold_max_s = 0.3\n";
+    let cfg = SceneConfig::parse(text, "near-sphere", None).unwrap();
+    let spec = BodySpec::single(template(ShapeKind::Tetrapod, 1.1, 5.0, 1000.0), 60);
+    for f in [Fidelity::Fast, Fidelity::Standard, Fidelity::Paper] {
+        let p = run_scene(
+            &cfg.with_preset(f),
+            &spec,
+            RunOptions {
+                threads: Some(2),
+                fidelity: f,
+                ..RunOptions::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{f:?}: {e}"));
+        let s = &p.stats;
+        let force = p.container.piston_force_n.unwrap();
+        assert!(
+            (force - 10.0).abs() <= 0.02 * 10.0,
+            "{f:?}: piston {force} N"
+        );
+        // SPEC §4: overlaps below 0.05 dp; the piston's guard stops at 0.2 dp.
+        assert!(
+            s.max_overlap_dp_run < 0.05,
+            "{f:?}: overlap {:.3}",
+            s.max_overlap_dp_run
+        );
+        assert!(
+            !s.warnings.iter().any(|w| w.contains("released in stages")),
+            "{f:?}: {:?}",
+            s.warnings
+        );
+    }
+}
