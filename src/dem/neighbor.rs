@@ -33,6 +33,31 @@ fn order_key(caps: &[CapsuleWorld], (i, j): (u32, u32)) -> (u32, u32, u32, u32) 
     (caps[i as usize].body, caps[j as usize].body, i, j)
 }
 
+/// The values of `old` (one per pair of `old_pairs`) for the pairs of `new_pairs` that were in
+/// the old list, the default for the others. Both lists are in list order (body pair, then
+/// capsule pair), so one merge walk does it.
+pub fn carry_by_pair<T: Copy + Default>(
+    caps: &[CapsuleWorld],
+    old_pairs: &[(u32, u32)],
+    old: &[T],
+    new_pairs: &[(u32, u32)],
+) -> Vec<T> {
+    let mut out = vec![T::default(); new_pairs.len()];
+    let mut k = 0usize;
+    for (p, key) in new_pairs.iter().enumerate() {
+        let key_o = order_key(caps, *key);
+        while k < old_pairs.len() && order_key(caps, old_pairs[k]) < key_o {
+            k += 1;
+        }
+        if k < old_pairs.len() && old_pairs[k] == *key {
+            if let Some(v) = old.get(k) {
+                out[p] = *v;
+            }
+        }
+    }
+    out
+}
+
 /// The list and its per-body index.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
@@ -197,18 +222,7 @@ impl NeighborList {
         }
         // Carry the springs of pairs present in both lists (both sorted).
         if keep_history {
-            let mut hist = vec![Vec3::zeros(); new_pairs.len()];
-            let mut k = 0usize;
-            for (p, key) in new_pairs.iter().enumerate() {
-                let key_o = order_key(caps, *key);
-                while k < self.pairs.len() && order_key(caps, self.pairs[k]) < key_o {
-                    k += 1;
-                }
-                if k < self.pairs.len() && self.pairs[k] == *key {
-                    hist[p] = self.history[k];
-                }
-            }
-            self.history = hist;
+            self.history = carry_by_pair(caps, &self.pairs, &self.history, &new_pairs);
         } else {
             self.history.clear();
         }

@@ -9,6 +9,7 @@ mod dem_cli;
 mod dem_contacts;
 mod dem_physics;
 mod dem_scenes;
+mod dem_sleep;
 mod flow_cli;
 mod flow_lbm;
 mod flow_palabos;

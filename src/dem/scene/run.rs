@@ -199,7 +199,8 @@ impl SceneRun {
                 radius_m: radius,
             },
         ];
-        let sim = Sim::new(params, spec.templates.clone(), walls)?;
+        let mut sim = Sim::new(params, spec.templates.clone(), walls)?;
+        sim.set_sleep(cfg.sleep.params(fidelity));
         let mut warnings = Vec::new();
         if ts.dt_s > ts.tcol_s / 20.0 * (1.0 + 1e-9) {
             warnings.push(format!(

@@ -5,6 +5,7 @@
 //! fixed chunks of bodies and bit-identical for any thread count.
 
 use super::pairs::PairOut;
+use super::sleep::{FrozenWalls, SleepParams};
 use super::{BodyState, Kin, MAX_WALLS, Sim, StepReport};
 use crate::dem::Vec3;
 use crate::dem::body::BodyTemplate;
@@ -104,6 +105,8 @@ impl Sim {
             nl_entries: &self.nl.entries,
             out: &self.out,
             k: self.k_slots,
+            sleep: self.sleep,
+            quiet_steps: self.sleep.map_or(0, |s| s.quiet_steps(p.dt_s)),
         };
         let k = self.k_slots;
         let nw = self.walls.len();
@@ -196,6 +199,8 @@ pub(super) struct BodyCtx<'a> {
     nl_entries: &'a [u32],
     out: &'a [PairOut],
     k: usize,
+    sleep: Option<SleepParams>,
+    quiet_steps: u32,
 }
 
 impl BodyCtx<'_> {
@@ -219,6 +224,8 @@ impl BodyCtx<'_> {
             let b = first + bl;
             let mut f = Vec3::zeros();
             let mut t = Vec3::zeros();
+            // Σ |contact force| on this body, N (the load that sleeping compares with).
+            let mut carried = 0.0;
             let (s0, s1) = (self.nl_start[b] as usize, self.nl_start[b + 1] as usize);
             for &e in &self.nl_entries[s0..s1] {
                 let o = &self.out[(e >> 1) as usize];
@@ -233,9 +240,40 @@ impl BodyCtx<'_> {
                 if fm > 0.0 {
                     st.contact_force += fm;
                     st.contact_count += 1;
+                    carried += fm;
                 }
             }
             let tmpl = &self.templates[bd.template as usize];
+            let m = kb.m;
+            let weight = m * self.g.norm();
+            let r_bound = tmpl.bounding_radius_m * bd.scale;
+            if kb.asleep {
+                // Frozen: its walls as they were, its pairs to sleepers as they were, its pairs
+                // to awake bodies live. It wakes (and moves from the next step) when the sum
+                // leaves the thresholds.
+                let fw = &bd.rest.walls;
+                carried += fw.contact_force_n;
+                f += fw.force_n + self.g * m;
+                t += fw.torque_n_m;
+                st.elastic += fw.elastic_j;
+                for w in 0..nw {
+                    st.wall_force[w] += fw.on_wall_n[w];
+                }
+                st.wall_contacts += fw.contacts;
+                st.contact_force += fw.contact_force_n;
+                st.contact_count += fw.contacts;
+                st.net_force += f.norm();
+                st.pe -= m * self.g.dot(&kb.x);
+                let stays = self
+                    .sleep
+                    .is_some_and(|sp| sp.holds(&f, &t, weight, carried, r_bound));
+                if !stays {
+                    kb.asleep = false;
+                    bd.rest.quiet_steps = 0;
+                }
+                continue;
+            }
+            let mut fw = FrozenWalls::default();
             let nc = tmpl.capsules.len();
             let body_caps = &caps[bl * k..bl * k + nc];
             let body_hist: &mut [Vec3] = if self.wall_fric {
@@ -257,11 +295,19 @@ impl BodyCtx<'_> {
                     &mut wall_scratch,
                     |c| {
                         let fp = c.force;
-                        st.elastic += 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
+                        let elastic = 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
                             + 0.5 * self.coef.kt_half * c.spring.norm_squared();
+                        st.elastic += elastic;
                         f += fp;
+                        fw.force_n += fp;
+                        fw.elastic_j += elastic;
+                        fw.on_wall_n[w] -= fp;
+                        fw.contact_force_n += fp.norm();
+                        fw.contacts += 1;
                         if self.rot {
-                            t += (c.point - kb.x).cross(&fp);
+                            let tp = (c.point - kb.x).cross(&fp);
+                            t += tp;
+                            fw.torque_n_m += tp;
                         }
                         st.wall_force[w] -= fp;
                         st.wall_work += fp.dot(&wall.velocity()) * dt;
@@ -276,7 +322,6 @@ impl BodyCtx<'_> {
                     },
                 );
             }
-            let m = kb.m;
             f += self.g * m;
             st.net_force += f.norm();
             st.pe -= m * self.g.dot(&kb.x);
@@ -360,6 +405,23 @@ impl BodyCtx<'_> {
                 && st.bad == 0
             {
                 st.bad = b as u32 + 1;
+            }
+            if let Some(sp) = &self.sleep {
+                carried += fw.contact_force_n;
+                if sp.slow(&kb.v, &kb.w, r_bound) && sp.balanced(&f, &t, weight, carried, r_bound) {
+                    bd.rest.quiet_steps = bd.rest.quiet_steps.saturating_add(1);
+                    if bd.rest.quiet_steps >= self.quiet_steps {
+                        kb.asleep = true;
+                        kb.v = Vec3::zeros();
+                        kb.w = Vec3::zeros();
+                        bd.v_half = Vec3::zeros();
+                        bd.l = Vec3::zeros();
+                        bd.ab3 = Default::default();
+                        bd.rest.walls = fw;
+                    }
+                } else {
+                    bd.rest.quiet_steps = 0;
+                }
             }
             let slots = &mut caps[bl * k..(bl + 1) * k];
             place_capsules(slots, tmpl, kb, bd, b as u32);

@@ -13,21 +13,24 @@
 //! order (pairs sorted by body pair, reductions over work items fixed by the list, in item
 //! order). The result is therefore bit-identical for any thread count, and independent of when
 //! the neighbour list was rebuilt (non-touching listed pairs add exact zeros). Tests check both.
-//! [`records`] gives the contacts of the current state, [`state`] the checkpoint form.
+//! [`sleep`] lets resting bodies skip both passes until their load changes. [`records`] gives
+//! the contacts of the current state, [`state`] the checkpoint form.
 
 pub mod integrate;
 pub mod merge;
 pub mod pairs;
 pub mod records;
+pub mod sleep;
 pub mod state;
 
 pub use integrate::Integrator;
 pub use pairs::PairOut;
+pub use sleep::SleepParams;
 
 use super::Vec3;
 use super::body::BodyTemplate;
 use super::law::{ContactLaw, LawCoefficients};
-use super::neighbor::{CapsuleWorld, NeighborList};
+use super::neighbor::{CapsuleWorld, NeighborList, carry_by_pair};
 use super::rotation::Quat;
 use super::walls::Wall;
 use crate::error::{Error, Result};
@@ -82,6 +85,9 @@ pub struct Kin {
     pub w: Vec3,
     /// Mass, kg.
     pub m: f64,
+    /// Sleeping ([`sleep`]): not integrated; its pairs with other sleeping bodies are frozen.
+    #[serde(default)]
+    pub asleep: bool,
 }
 
 /// Adams–Bashforth history (previous two values of each derivative).
@@ -114,6 +120,8 @@ pub struct BodyState {
     /// predicted at t that the forces see).
     pub v_half: Vec3,
     pub ab3: Ab3History,
+    #[serde(default)]
+    pub rest: sleep::Rest,
 }
 
 /// Per-step figures.
@@ -124,8 +132,10 @@ pub struct StepReport {
     /// Gravitational potential energy, J (zero at z = 0 for gravity along −z).
     pub potential_j: f64,
     /// Elastic energy in the normal and tangential springs, J.
+    /// With sleeping on, the pairs of two sleeping bodies are left out (they are not
+    /// evaluated); their walls are in.
     pub elastic_j: f64,
-    /// Largest overlap / smaller capsule diameter, this step.
+    /// Largest overlap / smaller capsule diameter, this step (of the evaluated contacts).
     pub max_overlap_dp: f64,
     pub pair_contacts: u32,
     pub wall_contacts: u32,
@@ -163,6 +173,8 @@ pub struct Sim {
     pub(crate) energy_in_j: f64,
     pub(crate) max_overlap_run: f64,
     pub last: StepReport,
+    /// Sleeping of resting bodies; None: every body is integrated every step.
+    pub(crate) sleep: Option<SleepParams>,
 }
 
 /// The serialisable part of a [`Sim`] (checkpoints).
@@ -182,6 +194,11 @@ pub struct SimState {
     pub energy_in_j: f64,
     pub max_overlap_run: f64,
     pub last: StepReport,
+    #[serde(default)]
+    pub sleep: Option<SleepParams>,
+    /// Pair slots (the frozen forces of sleeping pairs), in `pairs` order.
+    #[serde(default)]
+    pub out: Vec<PairOut>,
 }
 
 impl Sim {
@@ -239,6 +256,7 @@ impl Sim {
             energy_in_j: 0.0,
             max_overlap_run: 0.0,
             last: StepReport::default(),
+            sleep: None,
         })
     }
 
@@ -313,9 +331,42 @@ impl Sim {
         &self.caps[i * self.k_slots..i * self.k_slots + n]
     }
 
-    /// Moves a wall (the piston); its velocity is what the contacts see.
+    /// Moves a wall (the piston); its velocity is what the contacts see. A changed wall wakes
+    /// every body.
     pub fn set_wall(&mut self, i: usize, wall: Wall) {
+        if self.walls[i] != wall {
+            self.wake_all();
+        }
         self.walls[i] = wall;
+    }
+
+    /// Turns sleeping of resting bodies on (`Some`) or off; off wakes every body.
+    pub fn set_sleep(&mut self, sleep: Option<SleepParams>) {
+        if sleep.is_none() {
+            self.wake_all();
+        }
+        self.sleep = sleep;
+    }
+
+    pub fn sleep(&self) -> Option<SleepParams> {
+        self.sleep
+    }
+
+    /// Wakes every body (their next step starts from rest).
+    pub fn wake_all(&mut self) {
+        for (k, b) in self.kin.iter_mut().zip(&mut self.bodies) {
+            k.asleep = false;
+            b.rest.quiet_steps = 0;
+        }
+    }
+
+    /// Bodies asleep now.
+    pub fn n_asleep(&self) -> usize {
+        self.kin.iter().filter(|k| k.asleep).count()
+    }
+
+    pub fn is_asleep(&self, i: usize) -> bool {
+        self.kin[i].asleep
     }
 
     /// Adds a wall (the piston of a loaded bed) and returns its index; its contacts start
@@ -338,6 +389,7 @@ impl Sim {
             }
             self.wall_hist = h;
         }
+        self.wake_all();
         self.walls.push(wall);
         Ok(nw)
     }
@@ -358,6 +410,7 @@ impl Sim {
     /// spring lengths scale by kt_old/kt_new. The caller keeps the step stable
     /// ([`Sim::set_time_step`]).
     pub fn set_stiffness(&mut self, kn_n_per_m: f64, kt_n_per_m: f64) {
+        self.wake_all();
         let old = self.params.law.kt_n_per_m;
         if old > 0.0 && kt_n_per_m > 0.0 {
             let s = old / kt_n_per_m;
@@ -435,7 +488,13 @@ impl Sim {
         // Leapfrog carries v at t − dt/2: the first kick (free body) then lands on v + g dt/2.
         let v_half = v - g * (0.5 * self.params.dt_s);
         let idx = self.kin.len();
-        self.kin.push(Kin { x, v, w, m });
+        self.kin.push(Kin {
+            x,
+            v,
+            w,
+            m,
+            asleep: false,
+        });
         self.bodies.push(BodyState {
             q,
             l,
@@ -446,6 +505,7 @@ impl Sim {
             isotropic,
             v_half,
             ab3: Ab3History::default(),
+            rest: sleep::Rest::default(),
         });
         let k = self.k_slots;
         self.caps
@@ -532,8 +592,14 @@ impl Sim {
     fn rebuild(&mut self) {
         let skin = self.params.skin_m;
         let keep = self.features.pair_tangential_history;
+        // The frozen forces of sleeping pairs live in the pair slots: they move with their
+        // pairs (every other slot is rewritten by the next pair pass before it is read).
+        let old_pairs = self.sleep.is_some().then(|| self.nl.pairs.clone());
         self.nl
             .rebuild(&self.caps, self.kin.len(), skin, keep, PAIR_CHUNK);
+        if let Some(old) = old_pairs {
+            self.out = carry_by_pair(&self.caps, &old, &self.out, &self.nl.pairs);
+        }
         for (r, c) in self.cap_ref.iter_mut().zip(&self.caps) {
             *r = [c.a, c.b];
         }

@@ -89,7 +89,7 @@ impl Sim {
                 }
             };
             // The model's branches are taken once per item, not per pair.
-            match (fric, rot) {
+            let frozen = match (fric, rot) {
                 (true, _) => eval_pairs::<true, true>(
                     pc,
                     oc,
@@ -123,7 +123,8 @@ impl Sim {
                     &mut scratch,
                     &mut on,
                 ),
-            }
+            };
+            st.contacts += frozen;
         };
         let hist: &mut [Vec3] = if fric { &mut self.nl.history } else { &mut [] };
         for_chunks(bounds, &mut self.out, hist, &mut self.pstats, 0, &work);
@@ -176,6 +177,9 @@ fn for_chunks<F>(
 
 /// Evaluates a run of listed pairs (whole body-pair groups): writes every pair's output and
 /// spring and reports each physical contact to `on` (in list order of the carrying pair).
+/// The groups of two sleeping bodies keep their slots and springs (frozen, [`super::sleep`]);
+/// returns how many physical contacts they hold (their non-zero slots: a group writes each
+/// contact's force into one member).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
@@ -188,7 +192,8 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
     dt: f64,
     scratch: &mut GroupScratch,
     on: &mut impl FnMut(PhysicalContact),
-) {
+) -> u32 {
+    let mut frozen = 0u32;
     let mut dummy = Vec3::zeros();
     let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
     let mut g0 = 0;
@@ -201,7 +206,9 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
         let (i, j) = pc[g0];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let (ki, kj) = (&kin[ci.body as usize], &kin[cj.body as usize]);
-        if g1 == g0 + 1 {
+        if ki.asleep && kj.asleep {
+            frozen += oc[g0..g1].iter().filter(|o| o.f != Vec3::zeros()).count() as u32;
+        } else if g1 == g0 + 1 {
             let h = if FRIC { &mut hc[g0] } else { &mut dummy };
             let reach = ci.radius + cj.radius;
             match contact_geometry(ci, cj, ki, kj, reach) {
@@ -246,6 +253,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
         }
         g0 = g1;
     }
+    frozen
 }
 
 /// One body pair with several listed capsule pairs (see [`super::merge`]).

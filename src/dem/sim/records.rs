@@ -21,6 +21,8 @@ impl Sim {
             .map(|k| Kin {
                 v: Vec3::zeros(),
                 w: Vec3::zeros(),
+                // Every pair is evaluated, sleeping or not.
+                asleep: false,
                 ..*k
             })
             .collect();
@@ -35,7 +37,7 @@ impl Sim {
         let mut scratch = GroupScratch::default();
         let mut on = |p: super::pairs::PhysicalContact| found.push((p.pair, p.geometry));
         if fric {
-            eval_pairs::<true, true>(
+            let _frozen = eval_pairs::<true, true>(
                 &self.nl.pairs,
                 &mut outs,
                 &mut hist,
@@ -47,7 +49,7 @@ impl Sim {
                 &mut on,
             );
         } else {
-            eval_pairs::<false, true>(
+            let _frozen = eval_pairs::<false, true>(
                 &self.nl.pairs,
                 &mut outs,
                 &mut hist,

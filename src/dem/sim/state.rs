@@ -23,6 +23,12 @@ impl Sim {
             energy_in_j: self.energy_in_j,
             max_overlap_run: self.max_overlap_run,
             last: self.last,
+            sleep: self.sleep,
+            out: if self.sleep.is_some() {
+                self.out.clone()
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -59,6 +65,13 @@ impl Sim {
                 b as u32,
             );
         }
+        // The frozen forces of sleeping pairs, carried by the rebuild that follows.
+        sim.out = if s.out.len() == s.pairs.len() {
+            s.out
+        } else {
+            vec![super::PairOut::default(); s.pairs.len()]
+        };
+        sim.sleep = s.sleep;
         sim.nl.pairs = s.pairs;
         sim.nl.history = s.history;
         sim.wall_hist = s.wall_hist;

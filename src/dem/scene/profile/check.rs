@@ -211,6 +211,16 @@ impl SceneConfig {
             )?;
             check("[load] hold_max_s", l.hold_max_s, Positive, "s")?;
         }
+        let sl = &self.sleep;
+        check("[sleep] speed_m_per_s", sl.speed_m_per_s, Positive, "m/s")?;
+        check(
+            "[sleep] force_ratio",
+            sl.force_ratio,
+            OpenClosed(0.0, 1.0),
+            "",
+        )?;
+        check("[sleep] quiet_s", sl.quiet_s, Positive, "s")?;
+        check("[sleep] wake_factor", sl.wake_factor, AtLeast(1.0), "")?;
         Ok(())
     }
 }

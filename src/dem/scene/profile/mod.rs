@@ -235,6 +235,58 @@ pub enum Protocol {
     Compress(CompressSection),
 }
 
+/// When `[sleep]` is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SleepMode {
+    /// On at `fast` and `standard`, off at `paper` (docs/dem.md measures the change).
+    Auto,
+    On,
+    Off,
+}
+
+/// `[sleep]`: resting bodies are not integrated until their load changes
+/// ([`crate::dem::sim::sleep`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SleepSection {
+    pub mode: SleepMode,
+    pub speed_m_per_s: f64,
+    pub force_ratio: f64,
+    pub quiet_s: f64,
+    pub wake_factor: f64,
+}
+
+impl Default for SleepSection {
+    /// Off (a profile without `[sleep]`: a checkpoint of an earlier version).
+    fn default() -> SleepSection {
+        SleepSection {
+            mode: SleepMode::Off,
+            speed_m_per_s: 1e-3,
+            force_ratio: 0.05,
+            quiet_s: 0.02,
+            wake_factor: 4.0,
+        }
+    }
+}
+
+impl SleepSection {
+    /// The engine's sleeping at fidelity `f` (None: off).
+    pub fn params(&self, f: crate::fidelity::Fidelity) -> Option<crate::dem::sim::SleepParams> {
+        let on = match self.mode {
+            SleepMode::On => true,
+            SleepMode::Off => false,
+            SleepMode::Auto => f != crate::fidelity::Fidelity::Paper,
+        };
+        on.then_some(crate::dem::sim::SleepParams {
+            speed_m_per_s: self.speed_m_per_s,
+            force_ratio: self.force_ratio,
+            quiet_s: self.quiet_s,
+            wake_factor: self.wake_factor,
+        })
+    }
+}
+
 /// `[output]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -256,6 +308,7 @@ pub struct SceneConfig {
     pub protocol: Protocol,
     /// A design load pressed on the finished bed (optional).
     pub load: Option<LoadSection>,
+    pub sleep: SleepSection,
     pub output: OutputSection,
 }
 

@@ -57,6 +57,8 @@ pub struct RawSceneConfig {
     compress: Option<CompressSection>,
     #[serde(default)]
     load: Option<LoadSection>,
+    #[serde(default)]
+    sleep: Option<SleepSection>,
     output: OutputSection,
 }
 
@@ -95,6 +97,7 @@ impl From<SceneConfig> for RawSceneConfig {
             pour,
             compress,
             load: c.load,
+            sleep: Some(c.sleep),
             output: c.output,
         }
     }
@@ -304,6 +307,7 @@ impl SceneConfig {
             time: r.time,
             protocol,
             load: r.load,
+            sleep: r.sleep.unwrap_or_default(),
             output: r.output,
         };
         cfg.validate(origin)?;
