@@ -8,6 +8,12 @@
 //! e = 0.3, friction 0.35 / 0.1, dt = 1e-5 s.
 //!
 //! `cargo bench --bench dem_speed` (env DEM_BENCH_QUICK=1: fewer timed steps).
+//!
+//! `DEM_BENCH_PARTS=sleep cargo bench --bench dem_speed`: the SPEC pour of
+//! `DEM_BENCH_SLEEP_N` spheres (default 300) at `DEM_BENCH_SLEEP_FIDELITY` (default fast),
+//! seeds 1–3, with sleeping of resting bodies off and on: wall time, the fraction of
+//! body-steps asleep (sampled every 100 steps), porosity and coordination (docs/dem.md,
+//! "Sleeping").
 
 use aggfab::dem::law::{ContactLaw, eta_for_restitution_linear};
 use aggfab::dem::sim::{BLOWUP_OVERLAP_FRACTION, Integrator, Sim, SimParams};
@@ -140,6 +146,38 @@ fn rss_kib() -> u64 {
         .unwrap_or(0)
 }
 
+/// The SPEC sphere pour with sleeping `mode` ("off" / "on"): (wall s, steps, asleep
+/// fraction of body-steps, porosity, porosity_trimmed, coordination, stop reason).
+fn sleep_pour(
+    t: &BodyTemplate,
+    n: usize,
+    seed: u64,
+    fidelity: aggfab::dem::scene::Fidelity,
+    mode: &str,
+) -> (f64, u64, f64, f64, f64, f64, String) {
+    use aggfab::dem::scene::{BodySpec, RunOptions, SceneConfig, SceneKind, SceneRun};
+    let text = format!("[sleep]\nmode = \"{mode}\"\n");
+    let cfg = SceneConfig::parse(&text, "bench", Some(SceneKind::Pour)).unwrap();
+    let mut run = SceneRun::new(&cfg, &BodySpec::single(t.clone(), n), seed, fidelity).unwrap();
+    let t0 = Instant::now();
+    let (mut asleep, mut all) = (0u64, 0u64);
+    while !run.run(&mut RunOptions::default(), Some(100)).unwrap() {
+        asleep += run.sim.n_asleep() as u64;
+        all += run.sim.n_bodies() as u64;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let p = run.packing(rayon::current_num_threads());
+    (
+        wall,
+        run.sim.steps(),
+        asleep as f64 / all.max(1) as f64,
+        p.stats.porosity,
+        p.stats.porosity_trimmed,
+        p.stats.coordination,
+        p.stats.stop_reason.clone(),
+    )
+}
+
 fn main() {
     let quick = std::env::var("DEM_BENCH_QUICK").is_ok();
     let parts =
@@ -206,6 +244,44 @@ fn main() {
         println!(
             "RESULT tetrapods_memory_bytes_per_body {:.0}",
             tbed.memory_bytes() as f64 / tbed.n_bodies() as f64
+        );
+    }
+    if parts.contains("sleep") {
+        let n: usize = std::env::var("DEM_BENCH_SLEEP_N")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(300);
+        let fidelity = match std::env::var("DEM_BENCH_SLEEP_FIDELITY").as_deref() {
+            Ok("paper") => aggfab::dem::scene::Fidelity::Paper,
+            Ok("standard") => aggfab::dem::scene::Fidelity::Standard,
+            _ => aggfab::dem::scene::Fidelity::Fast,
+        };
+        println!(
+            "sleeping: SPEC pour of {n} spheres at {}, {} threads",
+            fidelity.name(),
+            rayon::current_num_threads()
+        );
+        println!(
+            "{:>4} {:>5} {:>8} {:>9} {:>7} {:>9} {:>9} {:>6}  stop",
+            "seed", "sleep", "steps", "wall_s", "asleep", "porosity", "trimmed", "coord"
+        );
+        let mut ratios = Vec::new();
+        for seed in 1..=3u64 {
+            let mut wall = [0.0; 2];
+            for (k, mode) in ["off", "on"].iter().enumerate() {
+                let r = sleep_pour(&sph, n, seed, fidelity, mode);
+                wall[k] = r.0;
+                println!(
+                    "{seed:>4} {mode:>5} {:>8} {:>9.1} {:>7.3} {:>9.4} {:>9.4} {:>6.3}  {}",
+                    r.1, r.0, r.2, r.3, r.4, r.5, r.6
+                );
+            }
+            ratios.push(wall[0] / wall[1]);
+        }
+        let ratios: Vec<String> = ratios.iter().map(|r| format!("{r:.2}")).collect();
+        println!(
+            "RESULT sleep_speedup_off_over_on {} (seeds 1-3)",
+            ratios.join(" ")
         );
     }
     if !parts.contains("scaling") {
