@@ -49,10 +49,8 @@ pub fn carry_by_pair<T: Copy + Default>(
         while k < old_pairs.len() && order_key(caps, old_pairs[k]) < key_o {
             k += 1;
         }
-        if k < old_pairs.len() && old_pairs[k] == *key {
-            if let Some(v) = old.get(k) {
-                out[p] = *v;
-            }
+        if k < old_pairs.len() && old_pairs[k] == *key && k < old.len() {
+            out[p] = old[k];
         }
     }
     out
