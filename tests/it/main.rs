@@ -10,6 +10,7 @@ mod dem_contacts;
 mod dem_physics;
 mod dem_presets;
 mod dem_scenes;
+mod dem_sleep;
 mod flow_cli;
 mod flow_lbm;
 mod flow_palabos;
