@@ -66,8 +66,8 @@ pub struct FlowArgs {
     /// Collision operator: trt (permeability independent of tau) or bgk (the study's)
     #[arg(long, default_value = "trt", value_parser = super::parse_arg::<CollisionKind>)]
     pub collision: CollisionKind,
-    /// Relaxation time (TRT: tau+; lattice units, > 0.5); default: TRT chosen for the fewest
-    /// iterations (0.52–1, k does not depend on it), BGK 1
+    /// Relaxation time (TRT: tau+; lattice units, > 0.5); default 1 (TRT: k does not depend
+    /// on it; BGK: Palabos's tutorial's)
     #[arg(long)]
     pub tau: Option<f64>,
     /// f64 or f32 storage of the populations; default f64

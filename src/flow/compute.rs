@@ -22,21 +22,15 @@ use std::time::Instant;
 /// compressibility error on k is of this order (0.1 %).
 pub const DENSITY_SPAN: f64 = 1e-3;
 
-/// Bounds of the automatic TRT viscosity (see [`auto_tau`]): τ⁺ between 0.52 and 1.
-pub const NU_AUTO_MIN: f64 = 0.02 / 3.0;
-pub const NU_AUTO_MAX: f64 = 0.5 / 3.0;
-
-/// The TRT relaxation time τ⁺ for the fewest iterations to a steady flux. With Λ fixed, k does
-/// not depend on τ⁺ (tests/it/flow_lbm.rs), so it is free to choose. Two slow modes compete: the
-/// flow in a pore of radius r settles in ~r²/(5.8 ν), while a compressible lattice evens out
-/// its pressure along the sample by diffusion at `c_s² k/(ν ε)`, in ~L² ν ε/(π² c_s² k). With
-/// the bundle-of-tubes pore radius `r = √(8k/ε)` the two balance at `ν ≈ 2.13 k/(L ε)` (lattice
-/// units, k from Carman–Kozeny): small, because packings are long and tight. Measured in
-/// docs/flow.md ("relaxation time"): 3–5× fewer iterations than τ⁺ = 1.
-pub fn auto_tau(k_lattice: f64, length_cells: f64, porosity: f64) -> f64 {
-    let nu = (2.13 * k_lattice / (length_cells * porosity)).clamp(NU_AUTO_MIN, NU_AUTO_MAX);
-    0.5 + 3.0 * nu
-}
+/// Default TRT relaxation time τ⁺ (no `--tau`). With Λ fixed, k does not depend on τ⁺
+/// (tests/it/flow_lbm.rs; docs/flow.md, "Relaxation time"), so it is chosen for speed alone.
+/// Measured there to a flux tolerance of 1e-5: on a 30 mm sphere cube at 0.8 mm, τ⁺ 1 took 1482
+/// iterations, the best of the sweep (0.7) 1026, and the former automatic choice (τ⁺ 0.537,
+/// from balancing a bundle-of-tubes pore's settling, radius √(8k/ε), against pressure
+/// diffusion) 4560; on a 16 mm tetrapod box at 0.67 mm, τ⁺ 1 took 528 and both 0.7 and the
+/// automatic 0.711 took 726. τ⁺ 1 stayed within 1.5× of the best in both; the automatic one
+/// did not (the largest pores settle far slower than the mean one the formula used).
+pub const TAU_TRT_DEFAULT: f64 = 1.0;
 
 /// Default BGK relaxation time: Palabos's permeability tutorial's ω = 1.
 pub const TAU_BGK_DEFAULT: f64 = 1.0;
@@ -331,14 +325,7 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
     let nz = voxels.dims[2] as f64;
     let dp = DENSITY_SPAN * super::lbm::lattice::CS2;
     let collision = match req.solver.collision {
-        // A body force leaves the pressure uniform: no pressure diffusion to wait for, only
-        // the viscous settling, which the largest viscosity of the range makes fastest.
-        CollisionKind::Trt => {
-            Collision::trt(req.solver.tau.unwrap_or_else(|| match req.solver.drive {
-                DriveKind::Force => 0.5 + 3.0 * NU_AUTO_MAX,
-                _ => auto_tau(k_ck / (dx_m * dx_m), nz, porosity),
-            }))
-        }
+        CollisionKind::Trt => Collision::trt(req.solver.tau.unwrap_or(TAU_TRT_DEFAULT)),
         CollisionKind::Bgk => Collision::Bgk {
             tau: req.solver.tau.unwrap_or(TAU_BGK_DEFAULT),
         },

@@ -35,7 +35,14 @@ pub fn porosity(bed: &Bed, s: &Section) -> f64 {
             ]
             .iter()
             .all(|(x, y)| s.inside_xy(*x, *y));
-            if outside_z {
+            // A body clear of a box's sides holds no part of the section: skip its surface
+            // quadrature (two passes at `Fine` per body), which would only sum zeros. Without
+            // this every body in the section's height range paid it, which made the geometry
+            // of a small box in a tetrapod bed take most of the run (docs/flow.md).
+            let outside_xy = s.box_xy_m.is_some_and(|[x0, x1, y0, y1]| {
+                b.hi_m[0] <= x0 || b.lo_m[0] >= x1 || b.hi_m[1] <= y0 || b.lo_m[1] >= y1
+            });
+            if outside_z || outside_xy {
                 return 0.0;
             }
             if inside_z && corners_in {
