@@ -6,14 +6,15 @@
 //!   converged k from the three finest cells. The packings are poured with the DEM's `fast`
 //!   preset on first use and kept in `target/flow-bench/` (a few seconds each), or read from
 //!   `FLOW_SPHERES` / `FLOW_TETRAPODS` (JSON written by `aggfab pack -o`). Cells per capsule
-//!   diameter: `FLOW_DX_CELLS` (default 4,6,9: a constant ratio 1.5, which Richardson needs).
-//! - `zick-homsy`: Zick & Homsy's simple cubic arrays (SPEC §4b) at c = 0.125, 0.216, 0.343 on
-//!   `FLOW_ZH_CELLS` cells a side (default 16,24,32,48): k against the reference, and the
-//!   voxelised solid fraction (the staircase sphere's volume error, the main source of the
-//!   k error).
+//!   diameter: `FLOW_DX_CELLS` (default 6,9,13.5 for the spheres, 4,6,9 for the tetrapods: a
+//!   constant ratio 1.5, which Richardson needs).
+//! - `zick-homsy`: Zick & Homsy's simple cubic arrays (SPEC §4b) at c = `FLOW_ZH_C` (default
+//!   0.125,0.216,0.343) on `FLOW_ZH_CELLS` cells a side (default 16,24,32,48): k against the
+//!   reference, and the voxelised solid fraction (the staircase sphere's volume error, which
+//!   the k error follows).
 //! - `tau`: k and iterations against the relaxation time, TRT at Λ = 3/16 against BGK, on the
-//!   c = 0.216 array at 16 cells (flux tolerance 1e-8), and the iterations the packing run
-//!   needs at the automatic τ⁺ against fixed ones.
+//!   c = 0.216 array at 16 cells (flux tolerance 1e-8). (Iterations against τ⁺ on packings:
+//!   `aggfab flow … --tau T`, docs/flow.md.)
 //!
 //! `cargo bench --bench flow` (about two minutes on 2 idle cores), `cargo bench --bench flow
 //! -- zick-homsy tau`. Prints Markdown tables with the load average at the start and end of each
@@ -52,13 +53,19 @@ fn env_list(key: &str, default: &str) -> Vec<f64> {
 
 /// Richardson's estimate from three values on cells shrinking by a constant `ratio`: the
 /// observed order `p = ln((k₁−k₂)/(k₂−k₃))/ln r` and `k∞ = k₃ + (k₃−k₂)/(rᵖ−1)`. None when the
-/// changes do not shrink with one sign (the staircase's error is not yet asymptotic).
+/// changes do not shrink with one sign, or shrink at an order outside 0.5–4 (a halfway
+/// bounce-back staircase is first order at best resolved, second order on aligned walls: an
+/// order outside that range says the three values are not yet asymptotic, and the
+/// extrapolation would be noise).
 fn richardson(k: [f64; 3], ratio: f64) -> Option<(f64, f64)> {
     let (d1, d2) = (k[1] - k[0], k[2] - k[1]);
     if d1 * d2 <= 0.0 || d2.abs() >= d1.abs() {
         return None;
     }
     let p = (d1 / d2).ln() / ratio.ln();
+    if !(0.5..=4.0).contains(&p) {
+        return None;
+    }
     Some((p, k[2] + d2 / (ratio.powf(p) - 1.0)))
 }
 
@@ -75,7 +82,7 @@ fn zick_homsy() {
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     // τ⁺ 3: with Λ fixed k does not depend on τ⁺ (the `tau` mode), and a periodic cell with no
     // pressure to even out settles in ~L²/ν, fastest at a large viscosity.
-    for c in [0.125, 0.216, 0.343] {
+    for c in env_list("FLOW_ZH_C", "0.125,0.216,0.343") {
         for &n in &cells {
             let g = unit_cell(c, n);
             let solid = g.fluid.iter().filter(|f| !**f).count() as f64 / g.fluid.len() as f64;
@@ -185,7 +192,6 @@ fn packing(env: &str, kind: ShapeKind, ar: Option<f64>, count: usize) -> (PathBu
 }
 
 fn dx_sweep() {
-    let cells = env_list("FLOW_DX_CELLS", "4,6,9");
     // Spheres of 733 mm³ are 11.2 mm across, the tetrapod's arms 4 mm: boxes of a few particle
     // sizes at the bed's centre, so the finest run stays well under a minute.
     let cases = [
@@ -193,14 +199,17 @@ fn dx_sweep() {
             "spheres",
             packing("FLOW_SPHERES", ShapeKind::Sphere, None, 600),
             24.0,
+            "6,9,13.5",
         ),
         (
             "tetrapods AR 4.5",
-            packing("FLOW_TETRAPODS", ShapeKind::Tetrapod, Some(4.5), 600),
+            packing("FLOW_TETRAPODS", ShapeKind::Tetrapod, Some(4.5), 300),
             16.0,
+            "4,6,9",
         ),
     ];
-    for (name, (path, bed), side_mm) in cases {
+    for (name, (path, bed), side_mm, default_cells) in cases {
+        let cells = env_list("FLOW_DX_CELLS", default_cells);
         let z_mid_mm = 0.5 * (bed.floor_z_m + bed.top_z_m) * 1e3;
         let h = side_mm / 2.0;
         let dp_mm = bed.dp_min_m * 1e3;
@@ -254,7 +263,7 @@ fn dx_sweep() {
                     100.0 * (ks[n - 1] / k_inf - 1.0)
                 ),
                 None => println!(
-                    "\nRichardson (three finest): the changes do not shrink with one sign ({:.4e}, {:.4e}, {:.4e}): no estimate",
+                    "\nRichardson (three finest): the changes do not shrink at an order in 0.5–4 ({:.4e}, {:.4e}, {:.4e}): not asymptotic, no estimate",
                     ks[n - 3],
                     ks[n - 2],
                     ks[n - 1]

@@ -8,10 +8,12 @@ use aggfab::flow::zick_homsy::run_array;
 use aggfab::flow::{Bed, SectionRequest};
 
 /// Zick & Homsy's simple cubic arrays (SPEC §4b) at 24 cells a side. The convergence table
-/// (docs/flow.md, `cargo bench --bench flow -- zick-homsy`) gives errors of −2.3 %, −4.4 % and
-/// +0.5 % at 24 cells (−1.3 %, −2.0 %, −1.8 % at 64): the staircase sphere's error, which
-/// shrinks with the resolution but not monotonically. 6 % holds that with margin and still
-/// fails a wrong viscosity, force term or wall placement (each moves k by ≥ 10 %).
+/// (docs/flow.md, `cargo bench --bench flow -- zick-homsy`) gives errors of −2.25 %, −4.44 % and
+/// +0.54 % at 24 cells (−1.25 %, −2.70 %, −1.38 % at 48): the staircase sphere's error, which
+/// shrinks with the resolution but not monotonically (it follows the voxels' solid-volume
+/// error). 6 % holds that with margin and still fails a wrong viscosity, force term or wall
+/// placement (BGK's wall shift alone moves k by −4.7 % and −12.6 % at τ 0.8 and 0.6:
+/// docs/flow.md).
 #[test]
 fn zick_homsy_arrays_at_24_cells() {
     for c in [0.125, 0.216, 0.343] {
@@ -27,8 +29,8 @@ fn zick_homsy_arrays_at_24_cells() {
 }
 
 /// TRT at Λ = 3/16: the steady state, and so k, depends on Λ only (Ginzburg et al. 2008). The
-/// measured spread over τ⁺ 0.6–3 is below 1e-6 at a flux tolerance of 1e-8; BGK (Λ = (τ−½)²)
-/// moves k by a factor two over the same range (docs/flow.md).
+/// measured spread over τ⁺ 0.6–3 is below 2.2e-6 at a flux tolerance of 1e-8; BGK (Λ = (τ−½)²)
+/// moves k by a factor 2.4 over the same range (docs/flow.md, `cargo bench --bench flow -- tau`).
 #[test]
 fn trt_permeability_does_not_depend_on_the_relaxation_time() {
     let k = |c: Collision| {
