@@ -4,8 +4,9 @@
 //! - `dx`: k and wall time against the cell size on a central box of a poured sphere packing
 //!   and of a poured tetrapod packing (AR 4.5, 733 mm³), with a Richardson estimate of the
 //!   converged k from the three finest cells. The packings are poured with the DEM's `fast`
-//!   preset on first use and kept in `target/flow-bench/` (a few seconds each), or read from
-//!   `FLOW_SPHERES` / `FLOW_TETRAPODS` (JSON written by `aggfab pack -o`). Cells per capsule
+//!   preset on first use and kept in `target/flow-bench/` (the same pours by `aggfab pack`
+//!   took 32 s and 176 s at load 10–12), or read from `FLOW_SPHERES` / `FLOW_TETRAPODS`
+//!   (JSON written by `aggfab pack -o`). Cells per capsule
 //!   diameter: `FLOW_DX_CELLS` (default 6,9,13.5 for the spheres, 4,6,9 for the tetrapods: a
 //!   constant ratio 1.5, which Richardson needs).
 //! - `zick-homsy`: Zick & Homsy's simple cubic arrays (SPEC §4b) at c = `FLOW_ZH_C` (default
@@ -16,9 +17,10 @@
 //!   c = 0.216 array at 16 cells (flux tolerance 1e-8). (Iterations against τ⁺ on packings:
 //!   `aggfab flow … --tau T`, docs/flow.md.)
 //!
-//! `cargo bench --bench flow` (about two minutes on 2 idle cores), `cargo bench --bench flow
-//! -- zick-homsy tau`. Prints Markdown tables with the load average at the start and end of each
-//! table (the machine is shared: wall times are noisy).
+//! `cargo bench --bench flow` (64 s of wall time at load 11 with the packings given;
+//! docs/flow.md), `cargo bench --bench flow -- zick-homsy tau`. Prints Markdown tables with the
+//! load average at the start and end of each table (the machine is shared: wall times are
+//! noisy).
 
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
