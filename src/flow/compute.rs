@@ -29,7 +29,11 @@ pub const DENSITY_SPAN: f64 = 1e-3;
 /// from balancing a bundle-of-tubes pore's settling, radius √(8k/ε), against pressure
 /// diffusion) 4560; on a 16 mm tetrapod box at 0.67 mm, τ⁺ 1 took 528 and both 0.7 and the
 /// automatic 0.711 took 726. τ⁺ 1 stayed within 1.5× of the best in both; the automatic one
-/// did not (the largest pores settle far slower than the mean one the formula used).
+/// did not (the largest pores settle far slower than the mean one the formula used). Not a
+/// uniform win: on six small `fast` boxes (flux tolerance 1e-3, 3–63 k fluid nodes) τ⁺ 1 took
+/// 1.3–2.4× the automatic choice's iterations for tetrapods of AR 1.1–3 and 0.5–0.6× for AR
+/// 4.5 and 6 (docs/flow.md) — a few hundred iterations of small lattices either way, against
+/// the thousands the automatic choice lost on the tight, larger case.
 pub const TAU_TRT_DEFAULT: f64 = 1.0;
 
 /// Default BGK relaxation time: Palabos's permeability tutorial's ω = 1.
