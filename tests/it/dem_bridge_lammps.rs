@@ -97,7 +97,9 @@ fn deck_has_rigid_bodies_a_granular_pair_style_and_one_atom_per_sphere() {
         "neigh_modify    delay 0 every 1 check yes exclude molecule/intra all",
         "wall/gran granular hooke",
         "zcylinder 4e-2",
-        "read_data       batches/batch_0001.data add append",
+        "read_data       batches/batch_0001.data add append group fresh",
+        "boundary        f f m",
+        "compute         lift fresh group/group prior",
         "write_dump      all custom final_atoms.dump id mol type radius x y z",
     ] {
         assert!(script.contains(needle), "no '{needle}' in\n{script}");
@@ -120,6 +122,12 @@ fn deck_has_rigid_bodies_a_granular_pair_style_and_one_atom_per_sphere() {
         .lines()
         .count();
     assert_eq!(rows, 9 * 13);
+    // A batch that touches earlier bodies is raised by a bounding diameter per try.
+    let lift = format!(
+        "displace_atoms fresh move 0 0 {:e} units box",
+        2.0 * deck.templates[0].bounding_radius_m
+    );
+    assert_eq!(script.matches(&lift).count(), 3, "no '{lift}' per batch");
     let batch = std::fs::read_to_string(dir.join("batches/batch_0003.data")).unwrap();
     assert!(batch.contains(&format!("\n{} atoms\n", 3 * 13)));
     // Each body's sphere masses add up to the capsule union's mass.
@@ -360,6 +368,103 @@ fn on_path(exe: &str) -> bool {
         .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(exe).is_file()))
 }
 
+/// `mpirun -np 2 lmp` on the deck in `dir`; panics with LAMMPS's output if it fails.
+fn run_lammps_np2(dir: &Path) -> f64 {
+    let t0 = std::time::Instant::now();
+    let out = std::process::Command::new("mpirun")
+        .args([
+            "-np",
+            "2",
+            "lmp",
+            "-in",
+            "in.aggfab",
+            "-log",
+            "log.lammps",
+            "-screen",
+            "none",
+        ])
+        // OpenMPI refuses root without these (containers, CI runners).
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMP_NUM_THREADS", "1")
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap_or_default();
+    assert!(
+        out.status.success(),
+        "lmp failed: {}\n{}\nlog tail:\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+        &log[log.len().saturating_sub(2000)..]
+    );
+    t0.elapsed().as_secs_f64()
+}
+
+/// Issue 16 §3, the "atoms missing" stop: 36 study tetrapods at k = 16, seed 2, in the 80 mm
+/// cylinder (`pour-k16-regression.toml`). The deck read each pour batch where the plan found
+/// room around the earlier bodies, but the plan cannot see them: bodies thrown at up to 0.5 m/s
+/// bounce off the cylinder, and tetrapods jam across an 80 mm tube high up. Batch 4 was read
+/// on top of such a body (0.85 dp overlap, 800 N between the batch and the bed), the
+/// spheres reached 280 m/s within two steps, left the box and `mpirun -np 2 lmp` stopped at
+/// step 7274 ("Rigid body atoms 1670 1650 missing"; the deck before the plan's bounce
+/// prediction stopped at the same step with "1052 1056"). The deck now raises a batch that
+/// touches earlier bodies until it is clear; the run goes through, and read back every body is
+/// inside the cylinder, above the floor and no higher than a pour can throw it.
+#[test]
+fn a_pour_deck_that_stopped_with_atoms_missing_runs_under_mpi() {
+    if !on_path("lmp") || !on_path("mpirun") {
+        println!("skipped: lmp or mpirun is not on PATH (LAMMPS is not installed)");
+        return;
+    }
+    let req = request(tetrapod(), 36, "pour-k16-regression.toml", 2);
+    let dir = temp_dir("atoms-missing");
+    let p = prepare(&req).unwrap();
+    let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(16), req.seed).unwrap();
+    assert_eq!(deck.atoms, 36 * 61);
+    write_deck(&dir, &deck, &[]).unwrap();
+    let lmp_s = run_lammps_np2(&dir);
+    let im = import(&dir).unwrap();
+    println!(
+        "36 tetrapods, k = 16: {lmp_s:.1} s under mpirun -np 2, {} steps, {:.3} s simulated",
+        im.report.steps, im.report.simulated_s
+    );
+    assert_eq!(im.report.ranks, 2);
+    assert_eq!(im.report.bodies, 36);
+    // Past the step where the old deck stopped (7274) and through the settle (0.33 s of
+    // pour + 0.05 s, less a step).
+    assert!(
+        im.report.steps > 7274 && im.report.simulated_s > 0.379,
+        "{:?}",
+        im.report
+    );
+    let rc = im.packing.container.radius_m;
+    // No collision between falling bodies lifts one above where it entered by more than its
+    // horizontal speed can (0.5 m/s: v²/2g = 13 mm); 20 mm above the highest insertion
+    // (plus the body's reach) is out of the pour's reach.
+    let z_insert = deck
+        .plan
+        .bodies
+        .iter()
+        .map(|b| b.position_m.z)
+        .fold(0.0, f64::max)
+        + deck.templates[0].bounding_radius_m
+        + 0.02;
+    for (i, b) in im.packing.bodies.iter().enumerate() {
+        for c in &b.capsules {
+            for x in [c.a_m, c.b_m] {
+                assert!(x.z > -0.1 * c.radius_m, "body {i} below the floor: {x:?}");
+                assert!(x.z < z_insert, "body {i} thrown up: {x:?}");
+                assert!(
+                    (x.x * x.x + x.y * x.y).sqrt() < rc,
+                    "body {i} outside the cylinder: {x:?}"
+                );
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The must-show of issue 5: the deck runs under `mpirun -np 2 lmp` and, read back, gives the
 /// porosity of aggfab's own run of the same scene within 0.03.
 #[test]
@@ -378,33 +483,7 @@ fn lammps_under_mpi_reproduces_aggfabs_porosity() {
     let p = prepare(&req).unwrap();
     let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Auto, req.seed).unwrap();
     write_deck(&dir, &deck, &[]).unwrap();
-    let t0 = std::time::Instant::now();
-    let out = std::process::Command::new("mpirun")
-        .args([
-            "-np",
-            "2",
-            "lmp",
-            "-in",
-            "in.aggfab",
-            "-log",
-            "log.lammps",
-            "-screen",
-            "none",
-        ])
-        // OpenMPI refuses root without these (containers, CI runners).
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .env("OMP_NUM_THREADS", "1")
-        .current_dir(&dir)
-        .output()
-        .unwrap();
-    let lmp_s = t0.elapsed().as_secs_f64();
-    assert!(
-        out.status.success(),
-        "lmp failed: {}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let lmp_s = run_lammps_np2(&dir);
     let (v, r) = lammps::validate_from_lammps(
         &dir,
         700.0,

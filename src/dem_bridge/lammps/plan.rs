@@ -118,6 +118,22 @@ pub fn plan_scene(
     match &cfg.protocol {
         scene::Protocol::Pour(p) => {
             let grid = p.batch_grid as usize;
+            let poly = cfg.particles.polydispersity;
+            // A body's reach towards the wall: its bounding sphere at most, its thinnest
+            // capsule at least.
+            let reach = [
+                spec.templates
+                    .iter()
+                    .map(|t| t.bounding_radius_m)
+                    .fold(0.0, f64::max)
+                    * (1.0 + poly),
+                spec.templates
+                    .iter()
+                    .flat_map(|t| t.capsules.iter().map(|c| c.radius_m))
+                    .fold(f64::INFINITY, f64::min)
+                    * (1.0 - poly),
+            ];
+            let e_wall = cfg.law().restitution_effective();
             let mut bodies: Vec<Insertion> = Vec::with_capacity(spec.count);
             let mut batches = Vec::new();
             let (mut step, mut t) = (0u64, 0.0f64);
@@ -126,12 +142,30 @@ pub fn plan_scene(
                 let next = b as f64 * p.batch_interval_s;
                 (step, t) = step_when(step, t, dt, |t| t >= next - 1e-12);
                 let n = (grid * grid).min(spec.count - bodies.len());
-                // Bodies where free fall has taken them since their insertion.
+                // Where the earlier bodies are now. The plan cannot see LAMMPS's run, so it
+                // predicts: free fall, with the horizontal path reflected off the cylinder.
+                // Without the reflection (as before 2026-12-17) bodies thrown at up to
+                // 0.5 m/s were predicted up to 46 mm away from where they had bounced back to,
+                // and a later batch was put on top of them (120 tetrapods, seed 1: overlaps
+                // of 0.87 dp, a body launched out of the box, `rigid/small` "atoms missing").
+                // Where a body touches the cylinder depends on its orientation, so each body
+                // stands for two predictions: reflected where its bounding sphere touches and
+                // where its thinnest capsule does (the site must clear both).
                 let existing: Vec<Vec3> = bodies
                     .iter()
-                    .map(|e| {
+                    .flat_map(|e| {
                         let h = t - e.time_s;
-                        e.position_m + e.velocity_m_per_s * h - Vec3::new(0.0, 0.0, 0.5 * g * h * h)
+                        let z = e.position_m.z - 0.5 * g * h * h;
+                        reach.map(|r| {
+                            let q = reflected_path(
+                                [e.position_m.x, e.position_m.y],
+                                [e.velocity_m_per_s.x, e.velocity_m_per_s.y],
+                                h,
+                                (rc - r).max(0.0),
+                                e_wall,
+                            );
+                            Vec3::new(q[0], q[1], z)
+                        })
                     })
                     .collect();
                 let first = bodies.len();
@@ -220,6 +254,48 @@ pub fn plan_scene(
             })
         }
     }
+}
+
+/// Horizontal position after `h_s` of a centre starting at `q_m` with velocity `v_m_per_s`
+/// inside a disc of radius `rho_m` about the axis, each bounce off its rim reversing the
+/// normal velocity times the restitution `e` (tangential kept: friction is ignored).
+fn reflected_path(q_m: [f64; 2], v_m_per_s: [f64; 2], h_s: f64, rho_m: f64, e: f64) -> [f64; 2] {
+    let (mut q, mut v, mut left) = (q_m, v_m_per_s, h_s.max(0.0));
+    // Each bounce loses (1 − e) of the normal speed: a few dozen exhaust any pour interval.
+    for _ in 0..64 {
+        let vv = v[0] * v[0] + v[1] * v[1];
+        if vv <= 0.0 || left <= 0.0 {
+            break;
+        }
+        let qv = q[0] * v[0] + q[1] * v[1];
+        let qq = q[0] * q[0] + q[1] * q[1];
+        // Next time on the rim moving out: |q + v τ| = ρ at its larger root (0 when already
+        // on or beyond the rim moving out; never when the line misses the disc).
+        let disc = qv * qv - vv * (qq - rho_m * rho_m);
+        let tau = if qq >= rho_m * rho_m && qv > 0.0 {
+            0.0
+        } else if disc < 0.0 {
+            f64::INFINITY
+        } else {
+            (-qv + disc.sqrt()) / vv
+        };
+        if tau >= left {
+            q = [q[0] + v[0] * left, q[1] + v[1] * left];
+            break;
+        }
+        q = [q[0] + v[0] * tau, q[1] + v[1] * tau];
+        left -= tau;
+        let n = (q[0] * q[0] + q[1] * q[1]).sqrt();
+        if n <= 0.0 {
+            break;
+        }
+        let (nx, ny) = (q[0] / n, q[1] / n);
+        let vn = v[0] * nx + v[1] * ny;
+        if vn > 0.0 {
+            v = [v[0] - (1.0 + e) * vn * nx, v[1] - (1.0 + e) * vn * ny];
+        }
+    }
+    q
 }
 
 /// The DEM keeps spheres at the identity orientation (it is irrelevant to them) and normalises
@@ -318,6 +394,34 @@ mod tests {
             run.sim.step().unwrap();
         }
         assert_eq!(seen, spec.count, "{name}");
+    }
+
+    /// A centre thrown along a diameter: straight until the rim (ρ/v), back at e·v, again at
+    /// the far rim after 2ρ/(e·v), then forward at e²·v (closed form; round-off tolerance).
+    #[test]
+    fn the_reflected_path_bounces_off_the_rim_with_the_restitution() {
+        let (rho, v, e) = (0.02, 0.5, 0.4);
+        let t1 = rho / v;
+        let t2 = t1 + 2.0 * rho / (e * v);
+        let at = |h: f64| reflected_path([0.0, 0.0], [v, 0.0], h, rho, e);
+        let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() + (a[1] - b[1]).abs() < 1e-12;
+        let h = 0.5 * t1;
+        assert!(close(at(h), [v * h, 0.0]), "{:?}", at(h));
+        let h = t1 + 0.03;
+        assert!(close(at(h), [rho - e * v * (h - t1), 0.0]), "{:?}", at(h));
+        let h = t2 + 0.05;
+        assert!(
+            close(at(h), [-rho + e * e * v * (h - t2), 0.0]),
+            "{:?}",
+            at(h)
+        );
+        // Off-axis: the path stays inside the disc, and a chord that misses the rim is straight.
+        for k in 1..200 {
+            let q = reflected_path([0.005, -0.01], [0.3, 0.4], 0.002 * k as f64, rho, e);
+            assert!(q[0].hypot(q[1]) <= rho * (1.0 + 1e-12), "{q:?}");
+        }
+        let q = reflected_path([0.0, 0.0], [0.1, 0.0], 0.1, rho, e);
+        assert!(close(q, [0.01, 0.0]), "{q:?}");
     }
 
     #[test]

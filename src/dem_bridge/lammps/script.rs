@@ -12,6 +12,10 @@ use serde::Serialize;
 
 const TEMPLATE: &str = include_str!("in.aggfab.j2");
 
+/// Most lifts of one pour batch (by a bounding diameter each) before the script stops with a
+/// message: a batch that still touches bodies 20 diameters higher is in a full container.
+const LIFT_MAX: u32 = 20;
+
 /// One later pour batch.
 #[derive(Serialize)]
 struct Batch {
@@ -38,6 +42,9 @@ struct Pour {
     settle_max_steps: u64,
     settle_rest_steps: u64,
     settle_ke: String,
+    /// How far a batch that touches earlier bodies is raised per try, m, and how many tries.
+    lift_m: String,
+    lift_max: u32,
 }
 
 #[derive(Serialize)]
@@ -139,6 +146,13 @@ fn context(deck: &Deck) -> Context {
     if has_loners {
         ke_terms.push("c_kelon+c_erlon");
     }
+    // The largest body's bounding radius (scaled up by the polydispersity).
+    let bounding_radius_m = deck
+        .templates
+        .iter()
+        .map(|t| t.bounding_radius_m)
+        .fold(0.0, f64::max)
+        * (1.0 + deck.scene.particles.polydispersity);
     let (pour, compress) = match plan.protocol {
         Protocol::Pour {
             settle_min_steps,
@@ -172,6 +186,8 @@ fn context(deck: &Deck) -> Context {
                 settle_max_steps,
                 settle_rest_steps: settle_max_steps.saturating_sub(settle_min_steps),
                 settle_ke: format!("{settle_ke_per_body_j:e}"),
+                lift_m: format!("{:e}", 2.0 * bounding_radius_m),
+                lift_max: LIFT_MAX,
             };
             (Some(pour), None)
         }
