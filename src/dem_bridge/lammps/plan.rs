@@ -260,34 +260,40 @@ pub fn plan_scene(
 /// inside a disc of radius `rho_m` about the axis, each bounce off its rim reversing the
 /// normal velocity times the restitution `e` (tangential kept: friction is ignored).
 fn reflected_path(q_m: [f64; 2], v_m_per_s: [f64; 2], h_s: f64, rho_m: f64, e: f64) -> [f64; 2] {
-    let (mut q, mut v, mut left) = (q_m, v_m_per_s, h_s.max(0.0));
-    // Each bounce loses (1 − e) of the normal speed: a few dozen exhaust any pour interval.
+    let (mut v, mut left) = (v_m_per_s, h_s.max(0.0));
+    // Start on the disc (a site is inside it; this guards the line test below).
+    let n0 = q_m[0].hypot(q_m[1]);
+    let mut q = if n0 > rho_m && n0 > 0.0 {
+        [q_m[0] * rho_m / n0, q_m[1] * rho_m / n0]
+    } else {
+        q_m
+    };
+    // Each bounce keeps e of the normal speed: after a few dozen the chords are negligible and
+    // the centre slides along the rim (below).
     for _ in 0..64 {
         let vv = v[0] * v[0] + v[1] * v[1];
         if vv <= 0.0 || left <= 0.0 {
-            break;
+            return q;
         }
         let qv = q[0] * v[0] + q[1] * v[1];
         let qq = q[0] * q[0] + q[1] * q[1];
-        // Next time on the rim moving out: |q + v τ| = ρ at its larger root (0 when already
-        // on or beyond the rim moving out; never when the line misses the disc).
-        let disc = qv * qv - vv * (qq - rho_m * rho_m);
+        // Next time on the rim moving out: the larger root of |q + v τ| = ρ (0 when on the rim
+        // moving out). From inside the disc the line always meets the rim, so a negative
+        // discriminant is round-off of a centre on the rim.
         let tau = if qq >= rho_m * rho_m && qv > 0.0 {
             0.0
-        } else if disc < 0.0 {
-            f64::INFINITY
         } else {
-            (-qv + disc.sqrt()) / vv
+            let disc = (qv * qv - vv * (qq - rho_m * rho_m)).max(0.0);
+            ((-qv + disc.sqrt()) / vv).max(0.0)
         };
         if tau >= left {
-            q = [q[0] + v[0] * left, q[1] + v[1] * left];
-            break;
+            return [q[0] + v[0] * left, q[1] + v[1] * left];
         }
         q = [q[0] + v[0] * tau, q[1] + v[1] * tau];
         left -= tau;
-        let n = (q[0] * q[0] + q[1] * q[1]).sqrt();
+        let n = q[0].hypot(q[1]);
         if n <= 0.0 {
-            break;
+            return q;
         }
         let (nx, ny) = (q[0] / n, q[1] / n);
         let vn = v[0] * nx + v[1] * ny;
@@ -295,7 +301,15 @@ fn reflected_path(q_m: [f64; 2], v_m_per_s: [f64; 2], h_s: f64, rho_m: f64, e: f
             v = [v[0] - (1.0 + e) * vn * nx, v[1] - (1.0 + e) * vn * ny];
         }
     }
-    q
+    // Sliding along the rim at the tangential speed for the time left.
+    let n = q[0].hypot(q[1]);
+    if n <= 0.0 {
+        return q;
+    }
+    let (nx, ny) = (q[0] / n, q[1] / n);
+    let vt = -v[0] * ny + v[1] * nx;
+    let a = ny.atan2(nx) + vt * left / rho_m;
+    [rho_m * a.cos(), rho_m * a.sin()]
 }
 
 /// The DEM keeps spheres at the identity orientation (it is irrelevant to them) and normalises
