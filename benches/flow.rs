@@ -174,6 +174,8 @@ fn packing(env: &str, kind: ShapeKind, ar: Option<f64>, count: usize) -> (PathBu
                     powder_bed: false,
                     resolution: Resolution::Standard,
                     strength_options: StrengthOptions::of(StrengthModel::Fast),
+                    checkpoint: None,
+                    checkpoint_every_s: 60.0,
                 };
                 let t0 = Instant::now();
                 let packed = pack(&r, None).expect("pour");
