@@ -66,7 +66,7 @@ fn the_slender_star_settles_at_every_preset_without_a_hard_impact() {
     // The cause, shown: the same lattice released whole (a drop limit above its height, by an
     // overlap allowance of 10 dp) hits the bed far harder.
     let whole = SceneConfig::parse(
-        &format!("{NARROW}overlap_limit_dp = 10.0\n"),
+        &format!("{NARROW}release_impact_overlap_dp = 10.0\n"),
         "whole",
         Some(SceneKind::Compress),
     )

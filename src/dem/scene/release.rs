@@ -13,8 +13,9 @@
 //! order) and only holds layers back: layer `k` is released once it fits above every body
 //! already present, at its lattice height or lowered to at most the safe drop height above the
 //! bed's top (the highest body that has landed). The safe drop height is that of a fall whose
-//! central impact between the two heaviest bodies overlaps the scene's `overlap_limit_dp`
-//! (SPEC: 0.05 dp), and at least one lattice spacing. A lattice lower than that height is
+//! central impact between the two heaviest bodies overlaps the scene's
+//! `release_impact_overlap_dp` (0.1 dp: a third of the blow-up limit), and at least the lattice
+//! gap. A lattice lower than that height is
 //! released whole at t = 0: SPEC's protocol, unchanged.
 
 use super::BodySpec;
@@ -55,16 +56,17 @@ pub struct ReleasePlan {
 pub const LANDED_DV_M_PER_S: f64 = 0.01;
 
 /// The drop height at which a central impact between the two heaviest bodies, arriving with
-/// the lattice's largest random speed on top of the fall, overlaps `overlap_limit_dp`·dp:
+/// the lattice's largest random speed on top of the fall, overlaps
+/// `release_impact_overlap_dp`·dp:
 /// `v = limit·dp·sqrt(k/m_ij)` with the pair spring `kn/2` (SPEC §4) and `m_ij = m/2`.
 /// Damping is ignored (it only lowers the overlap); a body struck off its centre responds with
 /// less mass and overlaps less.
 pub fn safe_drop_height_m(cfg: &SceneConfig, spec: &BodySpec) -> f64 {
     let poly = cfg.particles.polydispersity;
     let m_max = spec.templates.iter().map(|t| t.mass_kg).fold(0.0, f64::max) * (1.0 + poly).powi(3);
-    let (limit_dp, vm) = cfg
-        .compress()
-        .map_or((0.05, 0.0), |c| (c.overlap_limit_dp, c.speed_max_m_per_s));
+    let (limit_dp, vm) = cfg.compress().map_or((0.1, 0.0), |c| {
+        (c.release_impact_overlap_dp, c.speed_max_m_per_s)
+    });
     let k_pair = 0.5 * cfg.law().kn_n_per_m;
     let dp = spec.dp_min_m() * (1.0 - poly);
     let v_allow = limit_dp * dp * (k_pair / (0.5 * m_max)).sqrt();
@@ -161,12 +163,14 @@ impl SceneRun {
         let done = self.state.release.layers >= n_layers;
         if done && self.state.release.staged_layers > 0 {
             self.state.warnings.push(format!(
-                "the lattice was released in stages ({} of {n_layers} layers after t = 0, each at most {:.0} mm above the bed's top): SPEC's lattice is {:.2} m tall and its top layers would hit the bed at {:.1} m/s, overlapping more than {:.2} dp",
+                "the lattice was released in stages ({} of {n_layers} layers after t = 0, each at most {:.0} mm above the bed's top): SPEC's lattice is {:.2} m tall and its top layers would hit the bed at {:.1} m/s, overlapping up to more than {:.2} dp",
                 self.state.release.staged_layers,
                 plan.drop_height_m * 1e3,
                 fill.top_m,
                 plan.lattice_impact_m_per_s,
-                self.cfg.compress().map_or(0.05, |c| c.overlap_limit_dp)
+                self.cfg
+                    .compress()
+                    .map_or(0.1, |c| c.release_impact_overlap_dp)
             ));
         }
         Ok(done)

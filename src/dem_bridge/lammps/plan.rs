@@ -155,7 +155,7 @@ pub fn plan_scene(
                     .iter()
                     .flat_map(|e| {
                         let h = t - e.time_s;
-                        let z = e.position_m.z - 0.5 * g * h * h;
+                        let z = e.position_m.z + e.velocity_m_per_s.z * h - 0.5 * g * h * h;
                         reach.map(|r| {
                             let q = reflected_path(
                                 [e.position_m.x, e.position_m.y],
@@ -469,11 +469,15 @@ mod tests {
             let plan = plan_scene(&cfg, &spec, 3, None).unwrap();
             compare(&cfg, &spec, &plan, &format!("compress {}", kind.name()));
             // Pour: two batches of 3 × 3 and the start of a third, at their steps. A batch can
-            // differ only where a collision moved a body across a site's rejection boundary
-            // (module doc); 0.2 s apart, the previous batch has fallen ~200 mm, far below
-            // the 4 bounding radii the insertion looks at, so every batch must be aggfab's.
+            // differ only where the planner's prediction of the earlier bodies (free fall with
+            // bounces off the cylinder, for its bounding sphere and its thinnest capsule) and
+            // their real positions fall on different sides of a site's rejection boundary
+            // (module doc); 0.3 s apart, the previous batch has fallen ~440 mm, below the 4
+            // bounding radii the insertion looks at for every built-in shape (the tetrapod's
+            // reach makes 4 radii ~200 mm, which a 0.2 s gap did not clear once the prediction
+            // bounced off the wall), so every batch must be aggfab's.
             let cfg = SceneConfig::parse(
-                "[scene]\nkind = \"pour\"\n[pour]\ninsertion_height_mm = 500.0\nbatch_interval_s = 0.2\n",
+                "[scene]\nkind = \"pour\"\n[pour]\ninsertion_height_mm = 500.0\nbatch_interval_s = 0.3\n",
                 "test",
                 None,
             )

@@ -176,6 +176,12 @@ impl SceneConfig {
                     "dp",
                 )?;
                 check(
+                    "[compress] release_impact_overlap_dp",
+                    c.release_impact_overlap_dp,
+                    Positive,
+                    "dp",
+                )?;
+                check(
                     "[compress] rest_unbalanced_force",
                     c.rest_unbalanced_force,
                     OpenClosed(0.0, 1.0),

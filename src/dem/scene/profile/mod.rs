@@ -175,6 +175,11 @@ pub struct CompressSection {
     /// Longest hold before giving up on rest (the run then warns), s.
     #[serde(default = "default_hold_max")]
     pub hold_max_s: f64,
+    /// Overlap, in dp, that a central impact of the heaviest pair onto the bed may reach when
+    /// the lattice comes down: a lattice taller than the drop height this allows is released
+    /// in stages ([`crate::dem::scene::release`]).
+    #[serde(default = "default_release_impact_overlap")]
+    pub release_impact_overlap_dp: f64,
 }
 
 /// `[load]` (optional, either kind): after the bed is built, a piston presses it to a design
@@ -207,6 +212,12 @@ fn default_rest_unbalanced() -> f64 {
 }
 fn default_hold_max() -> f64 {
     1.0
+}
+/// A third of the blow-up limit (0.3 dp) and twice SPEC's 0.05 dp warning: the central impact
+/// of the heaviest pair is the worst case (the measured impacts of slender stars overlap about
+/// half of it, docs/dem.md), so the lattices of compact bodies stay whole as in SPEC.
+fn default_release_impact_overlap() -> f64 {
+    0.1
 }
 fn default_load_overlap() -> f64 {
     0.005
