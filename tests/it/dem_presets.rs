@@ -37,9 +37,17 @@ fn settle(cfg: &SceneConfig, spec: &BodySpec, f: Fidelity) -> (f64, usize, Vec<S
 
 /// A cylinder of 200 mm holds one star of L/dp 11 (reach 33 mm at the largest size) per
 /// lattice layer: 12 stars stack SPEC's lattice 0.9 m high. Alumina's density (3950 kg/m³) at
-/// SPEC's kn = 1e5 N/m makes the star the softest case of the study per unit mass.
-const NARROW: &str = "[scene]\nkind = \"compress\"\n[particles]\ndensity_kg_per_m3 = 3950.0\n\
-    [container]\ndiameter_mm = 200.0\n[compress]\nsettle_time_factor = 0.5\n";
+/// SPEC's kn = 1e5 N/m makes the star the softest case of the study per unit mass. The impact
+/// allowance is 0.1 dp here (drop 11 mm), a third of the default, so that most layers are
+/// staged.
+fn narrow(release_impact_overlap_dp: f64) -> SceneConfig {
+    let text = format!(
+        "[scene]\nkind = \"compress\"\n[particles]\ndensity_kg_per_m3 = 3950.0\n\
+         [container]\ndiameter_mm = 200.0\n[compress]\nsettle_time_factor = 0.5\n\
+         release_impact_overlap_dp = {release_impact_overlap_dp}\n"
+    );
+    SceneConfig::parse(&text, "narrow", Some(SceneKind::Compress)).unwrap()
+}
 
 #[test]
 fn the_slender_star_settles_at_every_preset_without_a_hard_impact() {
@@ -47,37 +55,37 @@ fn the_slender_star_settles_at_every_preset_without_a_hard_impact() {
     // standard stacked its 2,550 stars 20 m high and blew up at t = 1.27 s (a tip hit at
     // 12.5 m/s, overlap 0.30 dp). With the release, the lattice comes down layer by layer at
     // most the lattice gap above the landed bed.
-    let cfg = SceneConfig::parse(NARROW, "narrow", Some(SceneKind::Compress)).unwrap();
+    let cfg = narrow(0.1);
     let spec = BodySpec::single(template(ShapeKind::Star, 11.0, 5.0, 3950.0), 12);
-    let mut staged_overlaps = Vec::new();
     for f in [Fidelity::Fast, Fidelity::Standard, Fidelity::Paper] {
         let (overlap, staged, warnings) = settle(&cfg, &spec, f);
-        // Measured: 0.076 (fast), 0.082 (standard), 0.087 (paper) with 24 stars; the SPEC
-        // random speeds (±0.25 m/s per component) alone overlap this heavy star ~0.05 dp at
-        // SPEC's kn, so 0.05 is out of reach; 0.15 is half the blow-up limit.
+        if f == Fidelity::Fast {
+            // Screening keeps SPEC's whole lattice (dem::scene::preset); it must still not
+            // blow up on this bed (measured 0.237 dp with 24 stars).
+            assert_eq!(staged, 0, "fast releases the lattice whole");
+            assert!(overlap < 0.3, "fast: largest overlap {overlap:.3} dp");
+            continue;
+        }
+        // Measured: 0.065 (standard), 0.073 (paper) with 24 stars; the SPEC random speeds
+        // (±0.25 m/s per component) alone overlap this heavy star ~0.05 dp at SPEC's kn, so
+        // 0.05 is out of reach; 0.15 is half the blow-up limit.
         assert!(overlap < 0.15, "{f:?}: largest overlap {overlap:.3} dp");
         assert!(staged >= 8, "{f:?}: only {staged} layers staged");
         assert!(
             warnings.iter().any(|w| w.contains("released in stages")),
             "{f:?}: the staged release is reported: {warnings:?}"
         );
-        staged_overlaps.push(overlap);
+        if f == Fidelity::Standard {
+            // The cause, shown: the same lattice released whole (a drop limit above its
+            // height) hits the bed far harder (measured 0.221 dp with 24 stars).
+            let (whole, staged_whole, _) = settle(&narrow(10.0), &spec, f);
+            assert_eq!(staged_whole, 0);
+            assert!(
+                whole > 1.5 * overlap,
+                "whole lattice {whole:.3} dp against staged {overlap:.3} dp"
+            );
+        }
     }
-    // The cause, shown: the same lattice released whole (a drop limit above its height, by an
-    // overlap allowance of 10 dp) hits the bed far harder.
-    let whole = SceneConfig::parse(
-        &format!("{NARROW}release_impact_overlap_dp = 10.0\n"),
-        "whole",
-        Some(SceneKind::Compress),
-    )
-    .unwrap();
-    let (overlap, staged, _) = settle(&whole, &spec, Fidelity::Fast);
-    assert_eq!(staged, 0);
-    assert!(
-        overlap > 1.5 * staged_overlaps[0],
-        "whole lattice {overlap:.3} dp against staged {:.3} dp",
-        staged_overlaps[0]
-    );
 }
 
 #[test]

@@ -14,8 +14,8 @@
 //! already present, at its lattice height or lowered to at most the safe drop height above the
 //! bed's top (the highest body that has landed). The safe drop height is that of a fall whose
 //! central impact between the two heaviest bodies overlaps the scene's
-//! `release_impact_overlap_dp` (0.1 dp: a third of the blow-up limit), and at least the lattice
-//! gap. A lattice lower than that height is
+//! `release_impact_overlap_dp` (0.3 dp: the blow-up limit, which this worst case overestimates
+//! about twofold), and at least the lattice gap. A lattice lower than that height is
 //! released whole at t = 0: SPEC's protocol, unchanged.
 
 use super::BodySpec;
@@ -64,7 +64,7 @@ pub const LANDED_DV_M_PER_S: f64 = 0.01;
 pub fn safe_drop_height_m(cfg: &SceneConfig, spec: &BodySpec) -> f64 {
     let poly = cfg.particles.polydispersity;
     let m_max = spec.templates.iter().map(|t| t.mass_kg).fold(0.0, f64::max) * (1.0 + poly).powi(3);
-    let (limit_dp, vm) = cfg.compress().map_or((0.1, 0.0), |c| {
+    let (limit_dp, vm) = cfg.compress().map_or((0.3, 0.0), |c| {
         (c.release_impact_overlap_dp, c.speed_max_m_per_s)
     });
     let k_pair = 0.5 * cfg.law().kn_n_per_m;
@@ -131,6 +131,14 @@ impl SceneRun {
                 bed_top = bed_top.max(top);
             }
         }
+        // With a drop height of several spacings, layers go as a block once half the band
+        // below the drop height is free: each layer released alone starts from rest and must
+        // fall one spacing before the next fits, so blocks of B layers come down ~sqrt(B)
+        // times faster with the same largest fall.
+        let free = bed_top + plan.drop_height_m - (all_top + 0.5 * fill.gap_m);
+        if plan.drop_height_m >= 2.0 * fill.spacing_m && free < 0.5 * plan.drop_height_m {
+            return Ok(false);
+        }
         while self.state.release.layers < n_layers {
             let k = self.state.release.layers;
             let draws =
@@ -170,7 +178,7 @@ impl SceneRun {
                 plan.lattice_impact_m_per_s,
                 self.cfg
                     .compress()
-                    .map_or(0.1, |c| c.release_impact_overlap_dp)
+                    .map_or(0.3, |c| c.release_impact_overlap_dp)
             ));
         }
         Ok(done)

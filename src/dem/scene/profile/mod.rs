@@ -213,11 +213,12 @@ fn default_rest_unbalanced() -> f64 {
 fn default_hold_max() -> f64 {
     1.0
 }
-/// A third of the blow-up limit (0.3 dp) and twice SPEC's 0.05 dp warning: the central impact
-/// of the heaviest pair is the worst case (the measured impacts of slender stars overlap about
-/// half of it, docs/dem.md), so the lattices of compact bodies stay whole as in SPEC.
+/// The blow-up limit (0.3 dp): the central impact of the heaviest pair overestimates the
+/// measured impacts about twofold (docs/dem.md), so a staged lattice's impacts stay near half
+/// the limit, while every lattice that ran whole before (the default scene's tetrahedra) stays
+/// whole as in SPEC.
 fn default_release_impact_overlap() -> f64 {
-    0.1
+    0.3
 }
 fn default_load_overlap() -> f64 {
     0.005
