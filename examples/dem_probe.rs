@@ -54,8 +54,8 @@ fn main() {
         run.state.phase,
         run.sim.params.dt_s,
         run.sim.n_bodies(),
-        run.state.release.layers,
-        run.state.release.staged_layers,
+        run.state.release.layers(),
+        run.state.release.staged_layers(),
         run.sim.max_overlap_dp_run()
     );
     for s in 0..steps {

@@ -28,7 +28,7 @@ fn settle(cfg: &SceneConfig, spec: &BodySpec, f: Fidelity) -> (f64, usize, Vec<S
         }
         (
             run.sim.max_overlap_dp_run(),
-            run.state.release.staged_layers,
+            run.state.release.staged_layers(),
             run.state.warnings.clone(),
         )
     })

@@ -147,21 +147,25 @@ fn with_pool<T: Send>(threads: Option<usize>, f: impl FnOnce(usize) -> T + Send)
 
 /// Runs a scene from the start to the finished packing.
 pub fn run_scene(cfg: &SceneConfig, spec: &BodySpec, mut opts: RunOptions) -> Result<Packing> {
-    let mut run = SceneRun::new(cfg, spec, opts.seed, opts.fidelity)?;
-    let threads = opts.threads;
-    with_pool(threads, move |n| {
-        run.run(&mut opts, None)?;
-        Ok(run.packing(n))
-    })?
+    finish(
+        SceneRun::new(cfg, spec, opts.seed, opts.fidelity)?,
+        &mut opts,
+    )
 }
 
 /// Resumes a checkpointed run to the finished packing.
 pub fn resume_scene(path: &Path, mut opts: RunOptions) -> Result<Packing> {
-    let ck = checkpoint::read(path)?;
-    let mut run = SceneRun::from_checkpoint(ck)?;
+    finish(
+        SceneRun::from_checkpoint(checkpoint::read(path)?)?,
+        &mut opts,
+    )
+}
+
+/// Runs `run` to its end in a pool of `opts.threads` workers and gives the packing.
+fn finish(mut run: SceneRun, opts: &mut RunOptions) -> Result<Packing> {
     let threads = opts.threads;
     with_pool(threads, move |n| {
-        run.run(&mut opts, None)?;
+        run.run(opts, None)?;
         Ok(run.packing(n))
     })?
 }
@@ -198,12 +202,7 @@ pub fn run_or_resume_scene(
         ));
     }
     let mut opts = opts;
-    let mut run = SceneRun::from_checkpoint(ck)?;
-    let threads = opts.threads;
-    with_pool(threads, move |n| {
-        run.run(&mut opts, None)?;
-        Ok(run.packing(n))
-    })?
+    finish(SceneRun::from_checkpoint(ck)?, &mut opts)
 }
 
 /// Runs `f` inside a pool of `threads` workers (for callers that drive a [`SceneRun`]).

@@ -32,14 +32,22 @@ pub const RELEASE_CHECK_STEPS: u64 = 20;
 /// Where the staged release is (part of the checkpointed scene state).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct ReleaseState {
-    /// Layers released so far.
-    pub layers: usize,
-    /// Time each released layer was released at, s.
+    /// Time each released layer was released at, s (one entry per layer released so far).
     pub release_s: Vec<f64>,
     /// How far the last released layer was lowered below its lattice height, m.
     pub last_lowered_m: f64,
+}
+
+impl ReleaseState {
+    /// Layers released so far.
+    pub fn layers(&self) -> usize {
+        self.release_s.len()
+    }
+
     /// Layers released after t = 0 (0: SPEC's lattice, released whole).
-    pub staged_layers: usize,
+    pub fn staged_layers(&self) -> usize {
+        self.release_s.iter().filter(|&&t| t > 0.0).count()
+    }
 }
 
 /// The numbers of a staged release, derived from the scene (not stored).
@@ -106,11 +114,11 @@ impl SceneRun {
     /// Releases every lattice layer that may go now. Returns true once all are released.
     pub(super) fn release_lattice_layers(&mut self, fill: &LatticeFill) -> Result<bool> {
         let n_layers = fill.draws.len().div_ceil(fill.layer_len.max(1));
-        if self.state.release.layers >= n_layers {
+        if self.state.release.layers() >= n_layers {
             return Ok(true);
         }
         let t = self.sim.time_s();
-        let first = self.state.release.layers == 0;
+        let first = self.state.release.layers() == 0;
         if !first && self.sim.steps() % RELEASE_CHECK_STEPS != 0 {
             return Ok(false);
         }
@@ -133,14 +141,14 @@ impl SceneRun {
         }
         // With a drop height of several spacings, layers go as a block once half the band
         // below the drop height is free: each layer released alone starts from rest and must
-        // fall one spacing before the next fits, so blocks of B layers come down ~sqrt(B)
-        // times faster with the same largest fall.
+        // fall one spacing before the next fits, while a block of B layers falls its own height
+        // in sqrt(B) times one layer's time (kinematics; not measured end to end).
         let free = bed_top + plan.drop_height_m - (all_top + 0.5 * fill.gap_m);
         if plan.drop_height_m >= 2.0 * fill.spacing_m && free < 0.5 * plan.drop_height_m {
             return Ok(false);
         }
-        while self.state.release.layers < n_layers {
-            let k = self.state.release.layers;
+        while self.state.release.layers() < n_layers {
+            let k = self.state.release.layers();
             let draws =
                 &fill.draws[k * fill.layer_len..((k + 1) * fill.layer_len).min(fill.draws.len())];
             let site_bottom = draws[0].position_m.z - fill.reach_m;
@@ -160,19 +168,16 @@ impl SceneRun {
                 )?;
             }
             self.state.inserted += draws.len();
-            self.state.release.layers += 1;
             self.state.release.release_s.push(t);
             self.state.release.last_lowered_m = lower;
-            if t > 0.0 {
-                self.state.release.staged_layers += 1;
-            }
             all_top = all_top.max(bottom + 2.0 * fill.reach_m);
         }
-        let done = self.state.release.layers >= n_layers;
-        if done && self.state.release.staged_layers > 0 {
+        let done = self.state.release.layers() >= n_layers;
+        let staged = self.state.release.staged_layers();
+        if done && staged > 0 {
             self.state.warnings.push(format!(
                 "the lattice was released in stages ({} of {n_layers} layers after t = 0, each at most {:.0} mm above the bed's top): SPEC's lattice is {:.2} m tall and its top layers would hit the bed at {:.1} m/s, overlapping up to more than {:.2} dp",
-                self.state.release.staged_layers,
+                staged,
                 plan.drop_height_m * 1e3,
                 fill.top_m,
                 plan.lattice_impact_m_per_s,

@@ -300,7 +300,7 @@ impl SceneRun {
             )?,
         };
         let n = self.spec.count;
-        if self.state.release.layers == 0 {
+        if self.state.release.layers() == 0 {
             let rc = self.state.container_radius_m;
             let diameter = 2.0 * rc;
             let packed_height = n as f64 * self.spec.templates[0].volume_m3
