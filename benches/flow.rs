@@ -12,7 +12,8 @@
 //! - `zick-homsy`: Zick & Homsy's simple cubic arrays (SPEC §4b) at c = `FLOW_ZH_C` (default
 //!   0.125,0.216,0.343) on `FLOW_ZH_CELLS` cells a side (default 16,24,32,48): k against the
 //!   reference, and the voxelised solid fraction (the staircase sphere's volume error, which
-//!   the k error follows).
+//!   the k error follows). `FLOW_ZH_OFFSETS=N` averages each case over N sub-cell positions of
+//!   the sphere (Halton points; default 1, the centred sphere).
 //! - `tau`: k and iterations against the relaxation time, TRT at Λ = 3/16 against BGK, on the
 //!   c = 0.216 array at 16 cells (flux tolerance 1e-8). (Iterations against τ⁺ on packings:
 //!   `aggfab flow … --tau T`, docs/flow.md.)
@@ -31,7 +32,9 @@ use aggfab::flow::Bed;
 use aggfab::flow::compute::{FlowRequest, SolverRequest};
 use aggfab::flow::lbm::{Collision, Precision};
 use aggfab::flow::section::SectionRequest;
-use aggfab::flow::zick_homsy::{radius_over_side, run_array, unit_cell};
+use aggfab::flow::zick_homsy::{
+    halton_offsets, radius_over_side, run_array, run_array_offset, unit_cell_offset,
+};
 use aggfab::geometry::{Resolution, ShapeKind, ShapeRequest, resolve};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -76,28 +79,55 @@ fn zick_homsy() {
         .iter()
         .map(|c| *c as usize)
         .collect();
-    println!("\n### Zick & Homsy arrays (TRT Λ = 3/16, τ⁺ 3, body force, flux tolerance 1e-6)");
+    // Sphere positions per case: 1 is the centred sphere alone; more average k over sub-cell
+    // offsets of the sphere (Halton points), which separates the staircase's volume error
+    // (it moves with the offset) from the solver's (it does not).
+    let offsets = std::env::var("FLOW_ZH_OFFSETS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .unwrap_or(1)
+        .max(1);
+    println!(
+        "\n### Zick & Homsy arrays (TRT Λ = 3/16, τ⁺ 3, body force, flux tolerance 1e-6, {offsets} sphere position(s) per case)"
+    );
     println!("load at start: {}\n", loadavg());
     println!(
-        "| c | cells a side | sphere radius, cells | voxel solid fraction / c − 1 | k/L² | Zick & Homsy | error | iterations | wall s |"
+        "| c | cells a side | sphere radius, cells | positions | voxel solid fraction / c − 1 (mean; min … max) | k/L² (mean) | Zick & Homsy | error of the mean | error min … max | iterations (sum) | wall s |"
     );
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     // τ⁺ 3: with Λ fixed k does not depend on τ⁺ (the `tau` mode), and a periodic cell with no
     // pressure to even out settles in ~L²/ν, fastest at a large viscosity.
     for c in env_list("FLOW_ZH_C", "0.125,0.216,0.343") {
         for &n in &cells {
-            let g = unit_cell(c, n);
-            let solid = g.fluid.iter().filter(|f| !**f).count() as f64 / g.fluid.len() as f64;
             let t0 = Instant::now();
-            let r = run_array(c, n, Collision::trt(3.0), Precision::F64, 1e-6).expect("array");
+            let (mut solids, mut ks, mut errs, mut its) = (vec![], vec![], vec![], 0);
+            let mut reference = 0.0;
+            for o in halton_offsets(offsets) {
+                let g = unit_cell_offset(c, n, o);
+                let solid = g.fluid.iter().filter(|f| !**f).count() as f64 / g.fluid.len() as f64;
+                let r = run_array_offset(c, n, o, Collision::trt(3.0), Precision::F64, 1e-6)
+                    .expect("array");
+                solids.push(solid / c - 1.0);
+                ks.push(r.k_over_side2);
+                errs.push(r.relative_error);
+                its += r.iterations;
+                reference = r.reference;
+            }
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            let lo = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+            let hi = |v: &[f64]| v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let k_mean = mean(&ks);
             println!(
-                "| {c} | {n} | {:.2} | {:+.4} | {:.5e} | {:.5e} | {:+.2} % | {} | {:.1} |",
+                "| {c} | {n} | {:.2} | {offsets} | {:+.4}; {:+.4} … {:+.4} | {:.5e} | {:.5e} | {:+.2} % | {:+.2} … {:+.2} % | {its} | {:.1} |",
                 radius_over_side(c) * n as f64,
-                solid / c - 1.0,
-                r.k_over_side2,
-                r.reference,
-                100.0 * r.relative_error,
-                r.iterations,
+                mean(&solids),
+                lo(&solids),
+                hi(&solids),
+                k_mean,
+                reference,
+                100.0 * (k_mean / reference - 1.0),
+                100.0 * lo(&errs),
+                100.0 * hi(&errs),
                 t0.elapsed().as_secs_f64()
             );
         }

@@ -66,11 +66,13 @@ pub struct FlowArgs {
     /// Collision operator: trt (permeability independent of tau) or bgk (the study's)
     #[arg(long, default_value = "trt", value_parser = super::parse_arg::<CollisionKind>)]
     pub collision: CollisionKind,
-    /// Relaxation time (TRT: tau+; lattice units, > 0.5); default 1 (TRT: k does not depend
-    /// on it; BGK: Palabos's tutorial's)
+    /// Relaxation time (TRT: tau+; lattice units, > 0.5); default: TRT chooses tau+ in
+    /// 0.55–1 for the fewest iterations from the lattice's length and Carman–Kozeny (k does
+    /// not depend on it), 1 for --drive force; BGK 1 (Palabos's tutorial's)
     #[arg(long)]
     pub tau: Option<f64>,
-    /// f64 or f32 storage of the populations; default f64
+    /// f64 or f32 storage of the populations; default f64. f32 is 1.9× faster on large
+    /// lattices (memory-bound) with k within 4e-7 of f64 (docs/flow.md)
     #[arg(long, default_value = "f64", value_parser = super::parse_arg::<Precision>)]
     pub precision: Precision,
     /// Flux tolerance (estimated relative distance from the steady flux); default: from --fidelity

@@ -22,19 +22,48 @@ use std::time::Instant;
 /// compressibility error on k is of this order (0.1 %).
 pub const DENSITY_SPAN: f64 = 1e-3;
 
-/// Default TRT relaxation time τ⁺ (no `--tau`). With Λ fixed, k does not depend on τ⁺
-/// (tests/it/flow_lbm.rs; docs/flow.md, "Relaxation time"), so it is chosen for speed alone.
-/// Measured there to a flux tolerance of 1e-5: on a 30 mm sphere cube at 0.8 mm, τ⁺ 1 took 1482
-/// iterations, the best of the sweep (0.7) 1026, and the former automatic choice (τ⁺ 0.537,
-/// from balancing a bundle-of-tubes pore's settling, radius √(8k/ε), against pressure
-/// diffusion) 4560; on a 16 mm tetrapod box at 0.67 mm, τ⁺ 1 took 528 and both 0.7 and the
-/// automatic 0.711 took 726. τ⁺ 1 stayed within 1.5× of the best in both; the automatic one
-/// did not (the largest pores settle far slower than the mean one the formula used). Not a
-/// uniform win: on six small `fast` boxes (flux tolerance 1e-3, 3–63 k fluid nodes) τ⁺ 1 took
-/// 1.3–2.4× the automatic choice's iterations for tetrapods of AR 1.1–3 and 0.5–0.6× for AR
-/// 4.5 and 6 (docs/flow.md) — a few hundred iterations of small lattices either way, against
-/// the thousands the automatic choice lost on the tight, larger case.
+/// TRT relaxation time τ⁺ of the body-force drive when no `--tau` is given. With Λ fixed, k
+/// does not depend on τ⁺ (tests/it/flow_lbm.rs; docs/flow.md, "Relaxation time"), so τ⁺ is
+/// chosen for speed alone. A periodic body-force lattice has no pressure field to build, only
+/// its pores' flow to settle (~w²/ν), so it wants a large viscosity; τ⁺ 1 is the measured
+/// compromise of the sweeps in docs/flow.md.
 pub const TAU_TRT_DEFAULT: f64 = 1.0;
+
+/// Bounds of the automatic τ⁺ of the open-face drives ([`auto_tau_plus`]). Below 0.55 the odd
+/// rate of TRT at Λ = 3/16 passes τ⁻ 4.25 and the slow settling of the pores dominates
+/// (docs/flow.md: 3420 iterations at τ⁺ 0.55 on the 30 mm sphere cube against 1026 at 0.7);
+/// above 1 the pressure settles ever slower and nothing is gained for the pores.
+pub const TAU_AUTO_RANGE: (f64, f64) = (0.55, 1.0);
+
+/// The TRT τ⁺ that settles a pressure- or velocity-driven lattice in the fewest iterations
+/// (no `--tau`). Two slow processes set the iteration count, and the viscosity ν trades one
+/// against the other:
+/// - a compressible lattice evens out its pressure by diffusion through the bed at
+///   `D = c_s² k / (ν ε)` (Darcy plus continuity), so a lattice `length_cells` long settles in
+///   `~L² ν ε / (π² c_s² k)` iterations: faster at a small ν;
+/// - the flow in the widest free space (the buffers and the pores between grains, about
+///   `width_cells` across: one smallest capsule diameter) settles in `~w² / (π² ν)`: faster at
+///   a large ν.
+///
+/// Their sum is least where they are equal: `ν* = w √(c_s² k / ε) / L`, τ⁺ = ½ + 3ν*, clamped
+/// to [`TAU_AUTO_RANGE`]. k is the Carman–Kozeny prediction (lattice units), known before the
+/// run; its error enters as a square root. Measured (docs/flow.md, "Relaxation time"):
+/// on a 120 mm sphere section at 1 mm, τ⁺ 1 took 5976 iterations, 0.7 2739, 0.6 1743 and 0.55
+/// 996 (this rule: 0.58); on the 30 mm sphere cube at 0.8 mm the sweep's best was 0.7 (1026
+/// against 1482 at τ⁺ 1; this rule: 0.71). The former automatic choice used a mean pore's
+/// radius `√(8k/ε)` for w and gave τ⁺ 0.537 on the cube (4560 iterations): the slowest flow is
+/// that of the widest space, not of the mean pore.
+pub fn auto_tau_plus(length_cells: f64, width_cells: f64, k_lattice: f64, porosity: f64) -> f64 {
+    let (lo, hi) = TAU_AUTO_RANGE;
+    let nu = width_cells * (super::lbm::lattice::CS2 * k_lattice / porosity).sqrt()
+        / length_cells.max(1.0);
+    let tau = 0.5 + 3.0 * nu;
+    if tau.is_finite() {
+        tau.clamp(lo, hi)
+    } else {
+        TAU_TRT_DEFAULT
+    }
+}
 
 /// Default BGK relaxation time: Palabos's permeability tutorial's ω = 1.
 pub const TAU_BGK_DEFAULT: f64 = 1.0;
@@ -223,6 +252,10 @@ pub struct RunInfo {
     pub mlups_all_cells: f64,
     pub threads: usize,
     pub memory_mb: f64,
+    /// (iteration, total z-momentum) at each convergence check: how the flux settled (empty
+    /// for a Palabos result).
+    #[serde(default)]
+    pub flux_history: Vec<(u64, f64)>,
 }
 
 /// Everything `aggfab flow` reports (`--json`).
@@ -328,8 +361,17 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
     // Drive magnitudes: the density may vary by DENSITY_SPAN across the lattice.
     let nz = voxels.dims[2] as f64;
     let dp = DENSITY_SPAN * super::lbm::lattice::CS2;
+    let tau_trt = match req.solver.drive {
+        DriveKind::Force => TAU_TRT_DEFAULT,
+        DriveKind::Pressure | DriveKind::Study => auto_tau_plus(
+            nz,
+            (bed.dp_min_m / dx_m).max(voxels.buffer_cells as f64),
+            k_ck / (dx_m * dx_m),
+            porosity,
+        ),
+    };
     let collision = match req.solver.collision {
-        CollisionKind::Trt => Collision::trt(req.solver.tau.unwrap_or(TAU_TRT_DEFAULT)),
+        CollisionKind::Trt => Collision::trt(req.solver.tau.unwrap_or(tau_trt)),
         CollisionKind::Bgk => Collision::Bgk {
             tau: req.solver.tau.unwrap_or(TAU_BGK_DEFAULT),
         },
@@ -355,7 +397,7 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
         tolerance: req.solver.tolerance.unwrap_or(preset.tolerance),
         max_iterations: req.solver.max_iterations.unwrap_or(preset.max_iterations),
         check_every: None,
-        ramp_z: Some((voxels.sample_z[0], voxels.sample_z[1])),
+        start_drop: Some(start_drop(&voxels, bed.dp_min_m / dx_m)),
         drive,
     };
     let sample = Sample {
@@ -414,6 +456,29 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
         sample,
         settings,
     })
+}
+
+/// The starting pressure drop's share of each plane: none in the free-fluid buffers, and in
+/// the sample each plane's Carman–Kozeny resistance per unit length, `(1 − ε)²/ε³`, from its
+/// porosity averaged over one grain (`grain_cells` planes: a single plane's porosity swings
+/// with the grains it cuts, and the flow evens out over a grain). Planes in series: the
+/// steady Darcy pressure falls across each by its share of the total resistance, so the
+/// lattice starts near its steady profile where the bed is looser or denser along z, and the
+/// slow pressure diffusion has less to do (docs/flow.md, "Relaxation time").
+fn start_drop(v: &Voxels, grain_cells: f64) -> Vec<f64> {
+    let eps = v.plane_porosities();
+    let [z0, z1] = v.sample_z;
+    let half = (grain_cells / 2.0).round() as usize;
+    (0..v.dims[2])
+        .map(|z| {
+            if !(z0..z1).contains(&z) {
+                return 0.0;
+            }
+            let (a, b) = (z.saturating_sub(half).max(z0), (z + half + 1).min(z1));
+            let e = (eps[a..b].iter().sum::<f64>() / (b - a) as f64).clamp(0.02, 0.999);
+            (1.0 - e).powi(2) / e.powi(3)
+        })
+        .collect()
 }
 
 /// Inlet profile of the study drive: Poiseuille in the cylinder, `u ∝ 1 − r²/R²`, or the
@@ -541,6 +606,7 @@ fn run_here(
         memory_mb: (run.nodes.n * super::lbm::Nodes::bytes_per_node(settings.precision.bytes()))
             as f64
             / 1e6,
+        flux_history: run.flux_history.clone(),
     };
     let flow = flow_figures(&result, figures, info, req.velocity_m_s);
     let mut result = with_flow(result, flow);
@@ -550,4 +616,25 @@ fn run_here(
         voxels,
         run: Some(run),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rule's values on the two cases of its doc comment (within 0.01 of what is quoted
+    /// there), its clamps, and its direction: a longer lattice wants a smaller viscosity.
+    #[test]
+    fn automatic_tau_follows_the_two_settling_times() {
+        // 120 mm sphere section at 1 mm: 144 cells, 11.2-cell grains, CK k 1.37e-7 m², ε 0.4.
+        let long = auto_tau_plus(144.0, 11.2, 0.137, 0.4);
+        assert!((long - 0.58).abs() < 0.01, "{long}");
+        // 30 mm sphere cube at 0.8 mm: 66 cells, 14-cell grains, CK k 7.2e-8 m², ε 0.352.
+        let cube = auto_tau_plus(66.0, 14.0, 7.2e-8 / 0.8e-3f64.powi(2), 0.352);
+        assert!((cube - 0.71).abs() < 0.01, "{cube}");
+        assert!(auto_tau_plus(1000.0, 11.2, 0.137, 0.4) < long);
+        assert_eq!(auto_tau_plus(1e6, 1.0, 0.1, 0.4), TAU_AUTO_RANGE.0);
+        assert_eq!(auto_tau_plus(10.0, 50.0, 10.0, 0.4), TAU_AUTO_RANGE.1);
+        assert_eq!(auto_tau_plus(10.0, 5.0, f64::NAN, 0.4), TAU_TRT_DEFAULT);
+    }
 }

@@ -346,6 +346,7 @@ pub fn read_deck(dir: &Path, bed: &Bed, packing: &Path) -> Result<(FlowResult, O
         mlups_all_cells: r.cells as f64 * r.iterations as f64 / r.loop_s.max(1e-12) / 1e6,
         threads: r.ranks as usize,
         memory_mb: 0.0,
+        flux_history: Vec::new(),
     };
     let flow = flow_figures(&prep.result, lattice, info, manifest.request.velocity_m_s);
     let result = with_flow(prep.result.clone(), flow);

@@ -60,6 +60,15 @@ impl Voxels {
             })
     }
 
+    /// Fluid share of each plane's non-wall cells (buffers included: 1).
+    pub fn plane_porosities(&self) -> Vec<f64> {
+        let plane = self.dims[0] * self.dims[1];
+        self.state
+            .chunks(plane)
+            .map(|p| p.iter().filter(|s| **s == FLUID).count() as f64 / self.open_cells as f64)
+            .collect()
+    }
+
     /// Cells of the sample (its planes, walls excluded), and how many of them are fluid.
     pub fn sample_counts(&self) -> (usize, usize) {
         let plane = self.dims[0] * self.dims[1];

@@ -141,11 +141,12 @@ fn single_and_double_precision_agree() {
 }
 
 /// The body-force and the study's (velocity inlet) drives against the pressure drive: Darcy's k
-/// is a property of the geometry, so within 1 %. Ignored: on this section they do not reach
-/// the 1e-6 flux tolerance in reasonable time (not within 15 minutes on 2 loaded cores with the
-/// automatic τ⁺, nor within 4 minutes with τ⁺ = 1 for the force drive; the study drive not within
-/// 2 minutes; against 4–7 s for the pressure drive); why is open (issue 14's note). Run it with
-/// `cargo test --release --test it other_drives -- --ignored`.
+/// is a property of the geometry, so within 1 %. Ignored: on this section the force drive does
+/// not reach the 1e-6 flux tolerance. Rerun with τ⁺ 1 for the force drive (and the automatic
+/// τ⁺ for the study drive): the force drive stopped at its 100,000-iteration cap with the flux
+/// residual at 1.9e-4, after 387 s on an idle 2-core machine, so the study drive was not
+/// reached; why the periodic force drive's flux does not settle is open (issue 14's note).
+/// Run it with `cargo test --release --test it other_drives -- --ignored`.
 #[test]
 #[ignore]
 fn other_drives_agree_with_the_pressure_drive() {

@@ -54,8 +54,10 @@ pub struct LbmSettings {
     /// Iterations between convergence checks (None: about one sound crossing of the lattice
     /// along z, `nz·√3`, at least 50).
     pub check_every: Option<u64>,
-    /// Planes `[z0, z1)` over which the starting pressure falls (None: the whole lattice).
-    pub ramp_z: Option<(usize, usize)>,
+    /// Share of the starting pressure drop across each z-plane, `nz` weights ≥ 0 (None: the
+    /// same share for every plane, a linear profile over the whole lattice). The closer the
+    /// start to the steady profile, the fewer the iterations (see [`solve`]'s start).
+    pub start_drop: Option<Vec<f64>>,
     pub drive: Drive,
 }
 
@@ -146,6 +148,32 @@ fn check_settings(g: &LatticeGeometry, s: &LbmSettings) -> Result<()> {
 /// crossing (`nz·√3`), at least 50.
 pub fn default_check_every(nz: usize) -> u64 {
     ((nz as f64 * 3f64.sqrt()).round() as u64).max(50)
+}
+
+/// Fraction of the starting pressure drop upstream of each plane's centre: half the plane's
+/// own share plus all of the planes before it. Uniform shares without `weights` (or with
+/// weights of the wrong length, none positive, or not finite).
+fn start_shares(weights: Option<&[f64]>, nz: usize) -> Vec<f64> {
+    let uniform = vec![1.0; nz];
+    let w = match weights {
+        Some(w)
+            if w.len() == nz
+                && w.iter().all(|v| v.is_finite() && *v >= 0.0)
+                && w.iter().any(|v| *v > 0.0) =>
+        {
+            w
+        }
+        _ => &uniform[..],
+    };
+    let total: f64 = w.iter().sum();
+    let mut before = 0.0;
+    w.iter()
+        .map(|wz| {
+            let t = (before + 0.5 * wz) / total;
+            before += wz;
+            t.clamp(0.0, 1.0)
+        })
+        .collect()
 }
 
 /// A link fix-up: `f[slot] = sign · f[slot] + add` after the gather.
@@ -378,18 +406,19 @@ fn run<T: Real>(
         .check_every
         .unwrap_or_else(|| default_check_every(nz))
         .max(1);
-    // Start at rest with the pressure falling linearly over `ramp_z` and flat outside it: the
-    // steady profile of a uniform sample between free-fluid buffers. A compressible lattice
-    // redistributes pressure by diffusion at `c_s² k/ν`, slowly where k is small, so the
-    // closer the start, the fewer the iterations.
+    // Start at rest with the pressure falling across each plane by its share of `start_drop`
+    // (the caller's guess of the steady profile: e.g. each sample plane's Darcy resistance and
+    // none in free-fluid buffers). A compressible lattice redistributes pressure by diffusion
+    // at `c_s² k/(ν ε)`, slowly where k is small, so the closer the start, the fewer the
+    // iterations.
     let (rho_in, rho_out) = match &s.drive {
         Drive::Velocity { dp_guess, .. } => (1.0 + dp_guess / CS2, 1.0),
         d => face_densities(d),
     };
-    let (r0, r1) = s.ramp_z.unwrap_or((0, nz));
+    let share = start_shares(s.start_drop.as_deref(), nz);
     let mut a = vec![T::ZERO; nodes.slots()];
     for z in 0..nz {
-        let t = ((z as f64 + 0.5 - r0 as f64) / (r1 as f64 - r0 as f64).max(1.0)).clamp(0.0, 1.0);
+        let t = share[z];
         let rho_bar = (rho_in - 1.0) * (1.0 - t) + (rho_out - 1.0) * t;
         for n in nodes.plane_start[z] as usize..nodes.plane_start[z + 1] as usize {
             for i in 0..Q {
@@ -491,4 +520,28 @@ fn macroscopic<T: Real>(
         }
     }
     (rho, j)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::start_shares;
+
+    /// Shares are the drop upstream of each plane's centre: buffers with no weight hold the
+    /// face pressures, uniform weights give the linear ramp `(z + ½)/nz`, and invalid weights
+    /// fall back to it.
+    #[test]
+    fn starting_pressure_shares() {
+        assert_eq!(
+            start_shares(Some(&[0.0, 1.0, 1.0, 0.0]), 4),
+            vec![0.0, 0.25, 0.75, 1.0]
+        );
+        let linear = vec![0.125, 0.375, 0.625, 0.875];
+        assert_eq!(start_shares(None, 4), linear);
+        assert_eq!(start_shares(Some(&[0.0; 4]), 4), linear);
+        assert_eq!(start_shares(Some(&[1.0, f64::NAN, 1.0, 1.0]), 4), linear);
+        assert_eq!(start_shares(Some(&[1.0; 3]), 4), linear);
+        // A plane three times as resistive takes three times the drop.
+        let s = start_shares(Some(&[1.0, 3.0]), 2);
+        assert_eq!(s, vec![0.125, 0.625]);
+    }
 }
