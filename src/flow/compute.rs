@@ -35,6 +35,21 @@ pub const TAU_TRT_DEFAULT: f64 = 1.0;
 /// above 1 the pressure settles ever slower and nothing is gained for the pores.
 pub const TAU_AUTO_RANGE: (f64, f64) = (0.55, 1.0);
 
+/// Width of the widest free space of a lattice, cells, for [`auto_tau_plus`]: the buffers, one
+/// smallest capsule diameter (the gaps between grains of a dense bed are of that size), or the
+/// bed's hydraulic pore diameter `(2/3) d_eq ε/(1 − ε)` (Kozeny; `d_eq` the volume-equivalent
+/// diameter), whichever is widest. The last one rules in loose beds: the default scene's
+/// tetrahedra (ε 0.77, 3 mm rods) have pores of ~26 mm between rods 5 cells thick.
+pub fn widest_space_cells(
+    dp_cells: f64,
+    buffer_cells: usize,
+    d_eq_cells: f64,
+    porosity: f64,
+) -> f64 {
+    let pore = 2.0 / 3.0 * d_eq_cells * porosity / (1.0 - porosity).max(1e-6);
+    dp_cells.max(buffer_cells as f64).max(pore)
+}
+
 /// The TRT τ⁺ that settles a pressure- or velocity-driven lattice in the fewest iterations
 /// (no `--tau`). Two slow processes set the iteration count, and the viscosity ν trades one
 /// against the other:
@@ -42,15 +57,18 @@ pub const TAU_AUTO_RANGE: (f64, f64) = (0.55, 1.0);
 ///   `D = c_s² k / (ν ε)` (Darcy plus continuity), so a lattice `length_cells` long settles in
 ///   `~L² ν ε / (π² c_s² k)` iterations: faster at a small ν;
 /// - the flow in the widest free space (the buffers and the pores between grains, about
-///   `width_cells` across: one smallest capsule diameter) settles in `~w² / (π² ν)`: faster at
-///   a large ν.
+///   `width_cells` across: [`widest_space_cells`]) settles in `~w² / (π² ν)`: faster at a
+///   large ν.
 ///
 /// Their sum is least where they are equal: `ν* = w √(c_s² k / ε) / L`, τ⁺ = ½ + 3ν*, clamped
 /// to [`TAU_AUTO_RANGE`]. k is the Carman–Kozeny prediction (lattice units), known before the
 /// run; its error enters as a square root. Measured (docs/flow.md, "Relaxation time"):
 /// on a 120 mm sphere section at 1 mm, τ⁺ 1 took 5976 iterations, 0.7 2739, 0.6 1743 and 0.55
 /// 996 (this rule: 0.58); on the 30 mm sphere cube at 0.8 mm the sweep's best was 0.7 (1026
-/// against 1482 at τ⁺ 1; this rule: 0.71). The former automatic choice used a mean pore's
+/// against 1482 at τ⁺ 1; this rule: 0.71); on the default scene's loose tetrahedra (30 mm box
+/// at 0.6 mm, ε 0.77) τ⁺ 1 took 600 iterations and 0.76 took 1000 before the hydraulic pore
+/// diameter entered w (now: 1, the clamp); on the 16 mm tetrapod box (ε 0.61) τ⁺ 1 took 528
+/// and 0.71 took 726 (now: 1). The former automatic choice used a mean pore's
 /// radius `√(8k/ε)` for w and gave τ⁺ 0.537 on the cube (4560 iterations): the slowest flow is
 /// that of the widest space, not of the mean pore.
 pub fn auto_tau_plus(length_cells: f64, width_cells: f64, k_lattice: f64, porosity: f64) -> f64 {
@@ -365,7 +383,12 @@ pub fn prepare(bed: &Bed, req: &FlowRequest) -> Result<Prepared> {
         DriveKind::Force => TAU_TRT_DEFAULT,
         DriveKind::Pressure | DriveKind::Study => auto_tau_plus(
             nz,
-            (bed.dp_min_m / dx_m).max(voxels.buffer_cells as f64),
+            widest_space_cells(
+                bed.dp_min_m / dx_m,
+                voxels.buffer_cells,
+                d_eq / dx_m,
+                porosity,
+            ),
             k_ck / (dx_m * dx_m),
             porosity,
         ),
@@ -636,5 +659,15 @@ mod tests {
         assert_eq!(auto_tau_plus(1e6, 1.0, 0.1, 0.4), TAU_AUTO_RANGE.0);
         assert_eq!(auto_tau_plus(10.0, 50.0, 10.0, 0.4), TAU_AUTO_RANGE.1);
         assert_eq!(auto_tau_plus(10.0, 5.0, f64::NAN, 0.4), TAU_TRT_DEFAULT);
+    }
+
+    /// Dense spheres: the grain (11.2 cells) is wider than the Kozeny pore (5 cells); loose
+    /// tetrahedra (d_eq 19.5 cells, ε 0.77): the pore, 43 cells.
+    #[test]
+    fn widest_space_is_the_grain_in_dense_beds_and_the_pore_in_loose_ones() {
+        assert_eq!(widest_space_cells(11.2, 11, 11.2, 0.4), 11.2);
+        assert_eq!(widest_space_cells(4.0, 11, 11.2, 0.4), 11.0);
+        let loose = widest_space_cells(5.0, 5, 19.5, 0.77);
+        assert!((loose - 43.5).abs() < 0.1, "{loose}");
     }
 }
