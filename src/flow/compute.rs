@@ -65,10 +65,10 @@ pub fn widest_space_cells(
 /// run; its error enters as a square root. Measured (docs/flow.md, "Relaxation time"):
 /// on a 120 mm sphere section at 1 mm, τ⁺ 1 took 5976 iterations, 0.7 2739, 0.6 1743 and 0.55
 /// 996 (this rule: 0.58); on the 30 mm sphere cube at 0.8 mm the sweep's best was 0.7 (1026
-/// against 1482 at τ⁺ 1; this rule: 0.71); on the default scene's loose tetrahedra (30 mm box
+/// against 1482 at τ⁺ 1; this rule: 0.73, 1026 iterations); on the default scene's loose tetrahedra (30 mm box
 /// at 0.6 mm, ε 0.77) τ⁺ 1 took 600 iterations and 0.76 took 1000 before the hydraulic pore
 /// diameter entered w (now: 1, the clamp); on the 16 mm tetrapod box (ε 0.61) τ⁺ 1 took 528
-/// and 0.71 took 726 (now: 1). The former automatic choice used a mean pore's
+/// and 0.71 took 726 (now: 1, 528 iterations). The former automatic choice used a mean pore's
 /// radius `√(8k/ε)` for w and gave τ⁺ 0.537 on the cube (4560 iterations): the slowest flow is
 /// that of the widest space, not of the mean pore.
 pub fn auto_tau_plus(length_cells: f64, width_cells: f64, k_lattice: f64, porosity: f64) -> f64 {
@@ -652,9 +652,10 @@ mod tests {
         // 120 mm sphere section at 1 mm: 144 cells, 11.2-cell grains, CK k 1.37e-7 m², ε 0.4.
         let long = auto_tau_plus(144.0, 11.2, 0.137, 0.4);
         assert!((long - 0.58).abs() < 0.01, "{long}");
-        // 30 mm sphere cube at 0.8 mm: 66 cells, 14-cell grains, CK k 7.2e-8 m², ε 0.352.
-        let cube = auto_tau_plus(66.0, 14.0, 7.2e-8 / 0.8e-3f64.powi(2), 0.352);
-        assert!((cube - 0.71).abs() < 0.01, "{cube}");
+        // 30 mm sphere cube at 0.8 mm: 66 cells, 14-cell grains, CK k 8.65e-8 m² (the run's),
+        // ε 0.352; the run chose 0.728.
+        let cube = auto_tau_plus(66.0, 14.0, 8.65e-8 / 0.8e-3f64.powi(2), 0.352);
+        assert!((cube - 0.73).abs() < 0.01, "{cube}");
         assert!(auto_tau_plus(1000.0, 11.2, 0.137, 0.4) < long);
         assert_eq!(auto_tau_plus(1e6, 1.0, 0.1, 0.4), TAU_AUTO_RANGE.0);
         assert_eq!(auto_tau_plus(10.0, 50.0, 10.0, 0.4), TAU_AUTO_RANGE.1);

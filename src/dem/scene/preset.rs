@@ -2,8 +2,9 @@
 //!
 //! `paper` runs the profile as written (the SPEC values); `standard` takes SPEC's own rule
 //! dt = tcol/20 instead of the fixed dt; `fast` takes dt = tcol/10, stops settling at 10× the
-//! kinetic energy and after half the time, and releases a compression's lattice whole (and [`Fidelity::count_scale`] halves the body
-//! count for callers that pick counts). The measured trade is in docs/dem.md.
+//! kinetic energy and after half the time, and releases a compression's lattice whole (and
+//! [`Fidelity::count_scale`] halves the body count for callers that pick counts). The
+//! measured trade is in docs/dem.md.
 
 use super::profile::SceneConfig;
 use crate::fidelity::Fidelity;

@@ -20,7 +20,7 @@
 
 use super::BodySpec;
 use super::insertion::LatticeFill;
-use super::profile::SceneConfig;
+use super::profile::{RELEASE_IMPACT_OVERLAP_DP_DEFAULT, SceneConfig};
 use super::run::SceneRun;
 use crate::dem::Vec3;
 use crate::error::Result;
@@ -72,9 +72,11 @@ pub const LANDED_DV_M_PER_S: f64 = 0.01;
 pub fn safe_drop_height_m(cfg: &SceneConfig, spec: &BodySpec) -> f64 {
     let poly = cfg.particles.polydispersity;
     let m_max = spec.templates.iter().map(|t| t.mass_kg).fold(0.0, f64::max) * (1.0 + poly).powi(3);
-    let (limit_dp, vm) = cfg.compress().map_or((0.3, 0.0), |c| {
-        (c.release_impact_overlap_dp, c.speed_max_m_per_s)
-    });
+    let (limit_dp, vm) = cfg
+        .compress()
+        .map_or((RELEASE_IMPACT_OVERLAP_DP_DEFAULT, 0.0), |c| {
+            (c.release_impact_overlap_dp, c.speed_max_m_per_s)
+        });
     let k_pair = 0.5 * cfg.law().kn_n_per_m;
     let dp = spec.dp_min_m() * (1.0 - poly);
     let v_allow = limit_dp * dp * (k_pair / (0.5 * m_max)).sqrt();
@@ -181,9 +183,8 @@ impl SceneRun {
                 plan.drop_height_m * 1e3,
                 fill.top_m,
                 plan.lattice_impact_m_per_s,
-                self.cfg
-                    .compress()
-                    .map_or(0.3, |c| c.release_impact_overlap_dp)
+                self.cfg.compress().map_or(RELEASE_IMPACT_OVERLAP_DP_DEFAULT, |c| c
+                    .release_impact_overlap_dp)
             ));
         }
         Ok(done)

@@ -213,12 +213,13 @@ fn default_rest_unbalanced() -> f64 {
 fn default_hold_max() -> f64 {
     1.0
 }
-/// The blow-up limit (0.3 dp): the central impact of the heaviest pair overestimates the
-/// measured impacts about twofold (docs/dem.md), so a staged lattice's impacts stay near half
-/// the limit, while every lattice that ran whole before (the default scene's tetrahedra) stays
-/// whole as in SPEC.
+/// Default `[compress] release_impact_overlap_dp`, dp: the blow-up limit. The central impact
+/// of the heaviest pair overestimates the measured impacts about twofold (docs/dem.md), so a
+/// staged lattice's impacts stay near half the limit, while every lattice that ran whole
+/// before (the default scene's tetrahedra) stays whole as in SPEC.
+pub const RELEASE_IMPACT_OVERLAP_DP_DEFAULT: f64 = 0.3;
 fn default_release_impact_overlap() -> f64 {
-    0.3
+    RELEASE_IMPACT_OVERLAP_DP_DEFAULT
 }
 fn default_load_overlap() -> f64 {
     0.005
