@@ -68,6 +68,8 @@ fn settled_bed(t: BodyTemplate, n: usize, radius: f64, settle_s: f64) -> Sim {
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
     };
     let mut sim = Sim::new(p, vec![t], walls(radius)).unwrap();
+    // As a scene's pour and settle run (only a piston's hold reads the unbalanced force).
+    sim.set_measure_balance(false);
     let m = (radius / a).ceil() as i64;
     let mut layer = Vec::new();
     for j in -m..=m {

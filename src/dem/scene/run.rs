@@ -626,6 +626,9 @@ impl SceneRun {
             if !self.advance_phase()? {
                 break;
             }
+            // Only the piston's hold reads the unbalanced-force ratio.
+            self.sim
+                .set_measure_balance(matches!(self.state.phase, Phase::Approach | Phase::Hold));
             // A blow-up names the scene's phase: a settle's impacts and a piston's push have
             // different cures.
             self.sim.step().map_err(|e| match e {

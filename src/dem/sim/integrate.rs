@@ -4,8 +4,8 @@
 //! since the neighbour list was built. Bodies are independent, so the pass is parallel over
 //! fixed chunks of bodies and bit-identical for any thread count.
 
-use super::pairs::PairOut;
-use super::sleep::{FrozenWalls, SleepParams};
+use super::pairs::{PairOut, PairPassReport};
+use super::sleep::{Frozen, FrozenWalls, PairSums, SleepParams};
 use super::{BodyState, Kin, MAX_WALLS, Sim, StepReport};
 use crate::dem::Vec3;
 use crate::dem::body::BodyTemplate;
@@ -84,17 +84,20 @@ pub(super) struct BodyChunkStats {
     wall_contacts: u32,
     /// Σ |net force| over the chunk's bodies, N.
     net_force: f64,
-    /// Σ |contact force| over the chunk's contacts (a pair at both bodies), N, and their count.
+    /// Σ |contact force| over the chunk's wall contacts (live and frozen), N, and their count
+    /// (the pair contacts are summed by the pair pass).
     contact_force: f64,
     contact_count: u32,
 }
 
 impl Sim {
-    pub(super) fn body_pass(&mut self) -> Result<StepReport> {
+    /// `pairs`: this step's pair pass (its contact forces join the unbalanced-force ratio).
+    pub(super) fn body_pass(&mut self, pairs: &PairPassReport) -> Result<StepReport> {
         let p = &self.params;
         let ctx = BodyCtx {
             dt: p.dt_s,
             g: p.gravity_m_per_s2,
+            g_norm: p.gravity_m_per_s2.norm(),
             coef: self.coef,
             integrator: p.integrator,
             rot: self.features.rotation,
@@ -104,8 +107,10 @@ impl Sim {
             nl_start: &self.nl.start,
             nl_entries: &self.nl.entries,
             out: &self.out,
+            live: &self.live,
             k: self.k_slots,
             sleep: self.sleep,
+            balance: self.measure_balance,
             quiet_steps: self.sleep.map_or(0, |s| s.quiet_steps(p.dt_s)),
         };
         let k = self.k_slots;
@@ -138,7 +143,8 @@ impl Sim {
         let mut disp2: f64 = 0.0;
         let mut bad = 0u32;
         let mut wall_body = 0u32;
-        let (mut net, mut contact, mut contact_n) = (0.0f64, 0.0f64, 0u64);
+        let (mut net, mut contact, mut contact_n) =
+            (0.0f64, pairs.contact_force_n, pairs.contact_ends);
         for s in &self.bstats {
             rep.kinetic_j += s.ke;
             rep.potential_j += s.pe;
@@ -160,7 +166,7 @@ impl Sim {
             contact += s.contact_force;
             contact_n += s.contact_count as u64;
         }
-        if contact_n > 0 && contact > 0.0 {
+        if self.measure_balance && contact_n > 0 && contact > 0.0 {
             rep.unbalanced_force_ratio =
                 (net / self.kin.len().max(1) as f64) / (contact / contact_n as f64);
         }
@@ -189,6 +195,8 @@ impl Sim {
 pub(super) struct BodyCtx<'a> {
     dt: f64,
     g: Vec3,
+    /// |g|, m/s².
+    g_norm: f64,
     coef: LawCoefficients,
     integrator: Integrator,
     rot: bool,
@@ -198,12 +206,42 @@ pub(super) struct BodyCtx<'a> {
     nl_start: &'a [u32],
     nl_entries: &'a [u32],
     out: &'a [PairOut],
+    /// Per pair: evaluated this step (1) or frozen (0); see [`super::pairs::eval_pairs`].
+    live: &'a [u8],
     k: usize,
     sleep: Option<SleepParams>,
+    /// Measure the unbalanced-force ratio's sums.
+    balance: bool,
     quiet_steps: u32,
 }
 
 impl BodyCtx<'_> {
+    /// The sum of a body's pair slots (`entries`: its list entries, in list order); the force
+    /// magnitudes (a square root per slot) only when sleeping needs them.
+    #[inline]
+    fn sum_slots(&self, entries: &[u32]) -> PairSums {
+        let loads = self.sleep.is_some();
+        let mut s = PairSums::default();
+        for &e in entries {
+            let o = &self.out[(e >> 1) as usize];
+            if e & 1 == 0 {
+                s.force_n -= o.f;
+                s.torque_n_m += o.ti;
+            } else {
+                s.force_n += o.f;
+                s.torque_n_m += o.tj;
+            }
+            if loads {
+                let fm = o.f.norm();
+                if fm > 0.0 {
+                    s.contact_force_n += fm;
+                    s.contacts += 1;
+                }
+            }
+        }
+        s
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn chunk(
         &self,
@@ -222,36 +260,44 @@ impl BodyCtx<'_> {
         let mut wall_scratch = WallScratch::default();
         for (bl, (kb, bd)) in kin.iter_mut().zip(bodies.iter_mut()).enumerate() {
             let b = first + bl;
-            let mut f = Vec3::zeros();
-            let mut t = Vec3::zeros();
-            // Σ |contact force| on this body, N (the load that sleeping compares with).
-            let mut carried = 0.0;
             let (s0, s1) = (self.nl_start[b] as usize, self.nl_start[b + 1] as usize);
-            for &e in &self.nl_entries[s0..s1] {
-                let o = &self.out[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    f -= o.f;
-                    t += o.ti;
-                } else {
-                    f += o.f;
-                    t += o.tj;
-                }
-                let fm = o.f.norm();
-                if fm > 0.0 {
-                    st.contact_force += fm;
-                    st.contact_count += 1;
-                    carried += fm;
-                }
+            let entries = &self.nl_entries[s0..s1];
+            // A sleeper whose pairs were all frozen by this pass has the slots it had.
+            let sealed = |e: &[u32]| {
+                self.live.len() == self.out.len()
+                    && e.iter().all(|&e| self.live[(e >> 1) as usize] == 0)
+            };
+            if kb.asleep && bd.rest.frozen.is_none() {
+                // A checkpoint of an older version kept no frozen record: start from rest.
+                kb.asleep = false;
             }
+            let ps = match bd.rest.frozen.as_deref_mut() {
+                Some(fr) if kb.asleep => match fr.pairs {
+                    Some(ps) if sealed(entries) => ps,
+                    _ => {
+                        let ps = self.sum_slots(entries);
+                        fr.pairs = Some(ps);
+                        ps
+                    }
+                },
+                _ => self.sum_slots(entries),
+            };
+            let mut f = ps.force_n;
+            let mut t = ps.torque_n_m;
+            // Σ |contact force| on this body, N (the load that sleeping compares with).
+            let mut carried = ps.contact_force_n;
             let tmpl = &self.templates[bd.template as usize];
             let m = kb.m;
-            let weight = m * self.g.norm();
+            let weight = m * self.g_norm;
             let r_bound = tmpl.bounding_radius_m * bd.scale;
             if kb.asleep {
                 // Frozen: its walls as they were, its pairs to sleepers as they were, its pairs
                 // to awake bodies live. It wakes (and moves from the next step) when the sum
                 // leaves the thresholds.
-                let fw = &bd.rest.walls;
+                let fw = match bd.rest.frozen.as_deref() {
+                    Some(fr) => fr.walls,
+                    None => unreachable!("a sleeping body has its frozen record"),
+                };
                 carried += fw.contact_force_n;
                 f += fw.force_n + self.g * m;
                 t += fw.torque_n_m;
@@ -270,6 +316,7 @@ impl BodyCtx<'_> {
                 if !stays {
                     kb.asleep = false;
                     bd.rest.quiet_steps = 0;
+                    bd.rest.frozen = None;
                 }
                 continue;
             }
@@ -302,7 +349,12 @@ impl BodyCtx<'_> {
                         fw.force_n += fp;
                         fw.elastic_j += elastic;
                         fw.on_wall_n[w] -= fp;
-                        fw.contact_force_n += fp.norm();
+                        let fpn = if self.balance || self.sleep.is_some() {
+                            fp.norm()
+                        } else {
+                            0.0
+                        };
+                        fw.contact_force_n += fpn;
                         fw.contacts += 1;
                         if self.rot {
                             let tp = (c.point - kb.x).cross(&fp);
@@ -312,7 +364,7 @@ impl BodyCtx<'_> {
                         st.wall_force[w] -= fp;
                         st.wall_work += fp.dot(&wall.velocity()) * dt;
                         st.wall_contacts += 1;
-                        st.contact_force += fp.norm();
+                        st.contact_force += fpn;
                         st.contact_count += 1;
                         let ratio = c.hit.overlap / (2.0 * c.radius);
                         if ratio > st.wall_ratio {
@@ -323,7 +375,9 @@ impl BodyCtx<'_> {
                 );
             }
             f += self.g * m;
-            st.net_force += f.norm();
+            if self.balance {
+                st.net_force += f.norm();
+            }
             st.pe -= m * self.g.dot(&kb.x);
             match self.integrator {
                 Integrator::Verlet => {
@@ -417,7 +471,10 @@ impl BodyCtx<'_> {
                         bd.v_half = Vec3::zeros();
                         bd.l = Vec3::zeros();
                         bd.ab3 = Default::default();
-                        bd.rest.walls = fw;
+                        bd.rest.frozen = Some(Box::new(Frozen {
+                            walls: fw,
+                            pairs: None,
+                        }));
                     }
                 } else {
                     bd.rest.quiet_steps = 0;

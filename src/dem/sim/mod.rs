@@ -102,7 +102,7 @@ pub struct Ab3History {
 }
 
 /// Rotational state and identity of a body.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BodyState {
     pub q: Quat,
     /// World angular momentum, kg·m²/s.
@@ -142,7 +142,8 @@ pub struct StepReport {
     /// Force of the particles on each wall, N.
     pub wall_force_n: [Vec3; MAX_WALLS],
     /// Mean |net force| on a body over the mean |contact force| (0 without contacts): the
-    /// quasi-static criterion of granular mechanics (a bed in equilibrium has ≈ 0).
+    /// quasi-static criterion of granular mechanics (a bed in equilibrium has ≈ 0). 0 when
+    /// not measured ([`Sim::set_measure_balance`]).
     #[serde(default)]
     pub unbalanced_force_ratio: f64,
 }
@@ -162,6 +163,9 @@ pub struct Sim {
     pub(crate) k_slots: usize,
     pub(crate) nl: NeighborList,
     out: Vec<PairOut>,
+    /// Per pair: evaluated (1) or frozen between two sleepers (0) by the last pair pass;
+    /// written only when sleeping is on.
+    live: Vec<u8>,
     pstats: Vec<PairChunkStats>,
     bstats: Vec<BodyChunkStats>,
     pub(crate) wall_hist: Vec<Vec3>,
@@ -175,6 +179,9 @@ pub struct Sim {
     pub last: StepReport,
     /// Sleeping of resting bodies; None: every body is integrated every step.
     pub(crate) sleep: Option<SleepParams>,
+    /// Whether steps measure [`StepReport::unbalanced_force_ratio`] (a square root per
+    /// contact and per body: only the piston's hold reads it).
+    pub(crate) measure_balance: bool,
 }
 
 /// The serialisable part of a [`Sim`] (checkpoints).
@@ -246,6 +253,7 @@ impl Sim {
             k_slots,
             nl: NeighborList::default(),
             out: Vec::new(),
+            live: Vec::new(),
             pstats: Vec::new(),
             bstats: Vec::new(),
             wall_hist: Vec::new(),
@@ -257,6 +265,7 @@ impl Sim {
             max_overlap_run: 0.0,
             last: StepReport::default(),
             sleep: None,
+            measure_balance: true,
         })
     }
 
@@ -348,6 +357,12 @@ impl Sim {
         self.sleep = sleep;
     }
 
+    /// Whether each step measures the unbalanced-force ratio (on by default; a scene turns it
+    /// off where nothing reads it). A diagnostic only: it never changes the motion.
+    pub fn set_measure_balance(&mut self, on: bool) {
+        self.measure_balance = on;
+    }
+
     pub fn sleep(&self) -> Option<SleepParams> {
         self.sleep
     }
@@ -357,6 +372,7 @@ impl Sim {
         for (k, b) in self.kin.iter_mut().zip(&mut self.bodies) {
             k.asleep = false;
             b.rest.quiet_steps = 0;
+            b.rest.frozen = None;
         }
     }
 
@@ -541,13 +557,14 @@ impl Sim {
         if self.need_rebuild {
             self.rebuild();
         }
-        let (max_ratio, max_pair, pair_contacts, elastic) = self.pair_pass();
-        let report = self.body_pass();
+        let pr = self.pair_pass();
+        let report = self.body_pass(&pr);
         self.time_s += self.params.dt_s;
         self.steps += 1;
         let mut rep = report?;
-        rep.pair_contacts = pair_contacts;
-        rep.elastic_j += elastic;
+        let (max_ratio, max_pair) = (pr.max_ratio, pr.max_pair);
+        rep.pair_contacts = pr.contacts;
+        rep.elastic_j += pr.elastic_j;
         let ratio = max_ratio.max(rep.max_overlap_dp);
         rep.max_overlap_dp = ratio;
         self.max_overlap_run = self.max_overlap_run.max(ratio);
@@ -605,6 +622,8 @@ impl Sim {
         }
         let p = self.nl.pairs.len();
         self.out.resize(p, PairOut::default());
+        self.live.clear();
+        self.live.resize(p, 1);
         self.pstats.clear();
         self.pstats
             .resize(self.nl.chunk_count(), PairChunkStats::default());
@@ -628,6 +647,7 @@ impl Sim {
             + self.caps.capacity() * size_of::<CapsuleWorld>()
             + self.cap_ref.capacity() * size_of::<[Vec3; 2]>()
             + self.out.capacity() * size_of::<PairOut>()
+            + self.live.capacity()
             + self.wall_hist.capacity() * size_of::<Vec3>()
             + self.nl.bytes()
     }

@@ -39,6 +39,10 @@ pub(super) struct PairChunkStats {
     pub max_pair: u32,
     /// Physical contacts.
     pub contacts: u32,
+    /// Σ |contact force| over the physical contacts counted at both bodies, N, and that
+    /// count (the unbalanced-force ratio's denominator, [`super::StepReport`]).
+    pub contact_force: f64,
+    pub contact_ends: u32,
 }
 
 /// Reused buffers of a group.
@@ -58,42 +62,57 @@ pub(crate) struct PhysicalContact {
     pub geometry: SegmentContact,
     pub ratio: f64,
     pub elastic: f64,
+    /// Force on j, N.
+    pub force: Vec3,
 }
 
 impl Sim {
     /// The pair pass; returns the largest overlap / dp, its pair, the physical contacts and
     /// the elastic energy of their springs.
-    pub(super) fn pair_pass(&mut self) -> (f64, u32, u32, f64) {
+    pub(super) fn pair_pass(&mut self) -> PairPassReport {
         let caps = &self.caps;
         let kin = &self.kin;
         let coef = self.coef;
         let dt = self.params.dt_s;
         let rot = self.features.rotation;
         let fric = self.features.pair_tangential_history;
+        let balance = self.measure_balance;
         let pairs = &self.nl.pairs;
+        let last = &self.nl.group_last;
         let bounds = &self.nl.chunks;
         let work = |_item: usize,
                     start: usize,
                     oc: &mut [PairOut],
                     hc: &mut [Vec3],
+                    lc: &mut [u8],
                     st: &mut PairChunkStats| {
             *st = PairChunkStats::default();
             let pc = &pairs[start..start + oc.len()];
+            let gl = &last[start..start + oc.len()];
             let mut scratch = GroupScratch::default();
             let mut on = |p: PhysicalContact| {
                 st.contacts += 1;
                 st.elastic += p.elastic;
+                if balance {
+                    let fm = p.force.norm();
+                    if fm > 0.0 {
+                        st.contact_force += 2.0 * fm;
+                        st.contact_ends += 2;
+                    }
+                }
                 if p.ratio > st.max_ratio {
                     st.max_ratio = p.ratio;
                     st.max_pair = (start + p.pair) as u32;
                 }
             };
             // The model's branches are taken once per item, not per pair.
-            let frozen = match (fric, rot) {
+            let (frozen, frozen_force) = match (fric, rot) {
                 (true, _) => eval_pairs::<true, true>(
                     pc,
+                    gl,
                     oc,
                     hc,
+                    lc,
                     caps,
                     kin,
                     &coef,
@@ -103,8 +122,10 @@ impl Sim {
                 ),
                 (false, true) => eval_pairs::<false, true>(
                     pc,
+                    gl,
                     oc,
                     hc,
+                    lc,
                     caps,
                     kin,
                     &coef,
@@ -114,8 +135,10 @@ impl Sim {
                 ),
                 (false, false) => eval_pairs::<false, false>(
                     pc,
+                    gl,
                     oc,
                     hc,
+                    lc,
                     caps,
                     kin,
                     &coef,
@@ -125,51 +148,113 @@ impl Sim {
                 ),
             };
             st.contacts += frozen;
+            st.contact_force += 2.0 * frozen_force;
+            st.contact_ends += 2 * frozen;
         };
         let hist: &mut [Vec3] = if fric { &mut self.nl.history } else { &mut [] };
-        for_chunks(bounds, &mut self.out, hist, &mut self.pstats, 0, &work);
-        let mut best = (0.0f64, 0u32, 0u32, 0.0f64);
+        let live: &mut [u8] = if self.sleep.is_some() {
+            &mut self.live
+        } else {
+            &mut []
+        };
+        let slots = Slots {
+            out: &mut self.out,
+            hist,
+            live,
+        };
+        for_chunks(bounds, slots, &mut self.pstats, 0, &work);
+        let mut r = PairPassReport::default();
         for s in &self.pstats {
-            best.2 += s.contacts;
-            best.3 += s.elastic;
-            if s.max_ratio > best.0 {
-                best.0 = s.max_ratio;
-                best.1 = s.max_pair;
+            r.contacts += s.contacts;
+            r.elastic_j += s.elastic;
+            r.contact_force_n += s.contact_force;
+            r.contact_ends += s.contact_ends as u64;
+            if s.max_ratio > r.max_ratio {
+                r.max_ratio = s.max_ratio;
+                r.max_pair = s.max_pair;
             }
         }
-        best
+        r
     }
 }
 
-/// Runs `f(chunk, first_pair, out, history, stats)` on every work item of `bounds` (pair
-/// indices, one more than items) in parallel; the slices are disjoint. `hist` is empty when the
-/// scene has no tangential springs.
+/// What the pair pass reports: the largest overlap / dp and its pair, the physical contacts,
+/// the elastic energy of their springs, and Σ |contact force| over the contacts counted at
+/// both bodies with that count.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct PairPassReport {
+    pub max_ratio: f64,
+    pub max_pair: u32,
+    pub contacts: u32,
+    pub elastic_j: f64,
+    pub contact_force_n: f64,
+    pub contact_ends: u64,
+}
+
+/// The per-pair slots a work item writes: forces, springs (empty when the scene has no
+/// tangential springs) and live flags (empty when sleeping is off).
+struct Slots<'a> {
+    out: &'a mut [PairOut],
+    hist: &'a mut [Vec3],
+    live: &'a mut [u8],
+}
+
+impl<'a> Slots<'a> {
+    /// The slots of the first `at` pairs and of the rest.
+    fn split_at(self, at: usize) -> (Slots<'a>, Slots<'a>) {
+        fn cut<T>(v: &mut [T], at: usize) -> (&mut [T], &mut [T]) {
+            if v.is_empty() {
+                (&mut [], &mut [])
+            } else {
+                v.split_at_mut(at)
+            }
+        }
+        let (o1, o2) = self.out.split_at_mut(at);
+        let (h1, h2) = cut(self.hist, at);
+        let (l1, l2) = cut(self.live, at);
+        (
+            Slots {
+                out: o1,
+                hist: h1,
+                live: l1,
+            },
+            Slots {
+                out: o2,
+                hist: h2,
+                live: l2,
+            },
+        )
+    }
+}
+
+/// Runs `f(chunk, first_pair, out, history, live, stats)` on every work item of `bounds` (pair
+/// indices, one more than items) in parallel; the slices are disjoint.
 fn for_chunks<F>(
     bounds: &[u32],
-    out: &mut [PairOut],
-    hist: &mut [Vec3],
+    slots: Slots<'_>,
     stats: &mut [PairChunkStats],
     first_chunk: usize,
     f: &F,
 ) where
-    F: Fn(usize, usize, &mut [PairOut], &mut [Vec3], &mut PairChunkStats) + Sync,
+    F: Fn(usize, usize, &mut [PairOut], &mut [Vec3], &mut [u8], &mut PairChunkStats) + Sync,
 {
     match stats.len() {
         0 => {}
-        1 => f(first_chunk, bounds[0] as usize, out, hist, &mut stats[0]),
+        1 => f(
+            first_chunk,
+            bounds[0] as usize,
+            slots.out,
+            slots.hist,
+            slots.live,
+            &mut stats[0],
+        ),
         n => {
             let mid = n / 2;
-            let split = (bounds[mid] - bounds[0]) as usize;
-            let (o1, o2) = out.split_at_mut(split);
-            let (h1, h2) = if hist.is_empty() {
-                (&mut [][..], &mut [][..])
-            } else {
-                hist.split_at_mut(split)
-            };
+            let (a, b) = slots.split_at((bounds[mid] - bounds[0]) as usize);
             let (s1, s2) = stats.split_at_mut(mid);
             rayon::join(
-                || for_chunks(&bounds[..=mid], o1, h1, s1, first_chunk, f),
-                || for_chunks(&bounds[mid..], o2, h2, s2, first_chunk + mid, f),
+                || for_chunks(&bounds[..=mid], a, s1, first_chunk, f),
+                || for_chunks(&bounds[mid..], b, s2, first_chunk + mid, f),
             );
         }
     }
@@ -179,35 +264,48 @@ fn for_chunks<F>(
 /// spring and reports each physical contact to `on` (in list order of the carrying pair).
 /// The groups of two sleeping bodies keep their slots and springs (frozen, [`super::sleep`]);
 /// returns how many physical contacts they hold (their non-zero slots: a group writes each
-/// contact's force into one member).
+/// contact's force into one member) and the sum of those forces' magnitudes, N. `lc` (empty when sleeping is off) gets 0 for every frozen
+/// pair and 1 for every evaluated one: a sleeping body whose pairs are all frozen has the
+/// load it had, and the body pass reuses its sum.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
     pc: &[(u32, u32)],
+    group_last: &[u8],
     oc: &mut [PairOut],
     hc: &mut [Vec3],
+    lc: &mut [u8],
     caps: &[CapsuleWorld],
     kin: &[Kin],
     coef: &LawCoefficients,
     dt: f64,
     scratch: &mut GroupScratch,
     on: &mut impl FnMut(PhysicalContact),
-) -> u32 {
+) -> (u32, f64) {
     let mut frozen = 0u32;
+    let mut frozen_force = 0.0;
     let mut dummy = Vec3::zeros();
-    let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
     let mut g0 = 0;
     while g0 < pc.len() {
-        let key = body_pair(&pc[g0]);
-        let mut g1 = g0 + 1;
-        while g1 < pc.len() && body_pair(&pc[g1]) == key {
+        let mut g1 = g0;
+        while group_last[g1] == 0 {
             g1 += 1;
         }
+        g1 += 1;
         let (i, j) = pc[g0];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let (ki, kj) = (&kin[ci.body as usize], &kin[cj.body as usize]);
-        if ki.asleep && kj.asleep {
-            frozen += oc[g0..g1].iter().filter(|o| o.f != Vec3::zeros()).count() as u32;
+        let asleep = ki.asleep && kj.asleep;
+        if !lc.is_empty() {
+            for l in &mut lc[g0..g1] {
+                *l = u8::from(!asleep);
+            }
+        }
+        if asleep {
+            for o in oc[g0..g1].iter().filter(|o| o.f != Vec3::zeros()) {
+                frozen += 1;
+                frozen_force += o.f.norm();
+            }
         } else if g1 == g0 + 1 {
             let h = if FRIC { &mut hc[g0] } else { &mut dummy };
             let reach = ci.radius + cj.radius;
@@ -229,6 +327,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
                         geometry,
                         ratio,
                         elastic,
+                        force: oc[g0].f,
                     });
                 }
                 None => {
@@ -253,7 +352,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
         }
         g0 = g1;
     }
-    frozen
+    (frozen, frozen_force)
 }
 
 /// One body pair with several listed capsule pairs (see [`super::merge`]).
@@ -341,6 +440,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
             geometry,
             ratio,
             elastic,
+            force: oc[mw].f,
         });
     }
 }

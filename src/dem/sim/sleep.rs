@@ -70,12 +70,39 @@ pub struct FrozenWalls {
     pub contacts: u32,
 }
 
-/// A body's rest bookkeeping.
+/// The sum of a sleeping body's pair slots. While every one of its pairs is frozen (all its
+/// partners sleep) the slots do not change, so neither does the sum: the body pass reuses it
+/// instead of reading every slot (the cost that kept sleeping from paying, docs/dem.md). The
+/// reused sum is the one the slots would give, bit for bit (the same slots, the same order;
+/// a listed pair that does not touch adds an exact zero).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct PairSums {
+    /// Net pair force on the body, N, and torque about its centre, N·m.
+    pub force_n: Vec3,
+    pub torque_n_m: Vec3,
+    /// Σ |pair force|, N, and the number of non-zero slots.
+    pub contact_force_n: f64,
+    pub contacts: u32,
+}
+
+/// What a sleeping body holds frozen.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct Frozen {
+    pub walls: FrozenWalls,
+    /// Its pair sum, from the last step that read its slots; None until then.
+    pub pairs: Option<PairSums>,
+}
+
+/// A body's rest bookkeeping.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Rest {
     /// Consecutive steps below the thresholds.
     pub quiet_steps: u32,
-    pub walls: FrozenWalls,
+    /// Some while the body sleeps. Boxed: the body pass walks every body's state each step,
+    /// and ~250 bytes of frozen record inline made that walk slower for every body, sleeping
+    /// or not (a settled 2,470-sphere bed stepped ~20 % slower, docs/dem.md).
+    #[serde(default)]
+    pub frozen: Option<Box<Frozen>>,
 }
 
 impl SleepParams {
