@@ -44,12 +44,15 @@ pub fn carry_by_pair<T: Copy + Default>(
 ) -> Vec<T> {
     let mut out = vec![T::default(); new_pairs.len()];
     let mut k = 0usize;
+    let key_of = |k: usize| old_pairs.get(k).map(|&p| order_key(caps, p));
+    let mut key_k = key_of(0);
     for (p, key) in new_pairs.iter().enumerate() {
-        let key_o = order_key(caps, *key);
-        while k < old_pairs.len() && order_key(caps, old_pairs[k]) < key_o {
+        let key_n = order_key(caps, *key);
+        while key_k.is_some_and(|ko| ko < key_n) {
             k += 1;
+            key_k = key_of(k);
         }
-        if k < old_pairs.len() && old_pairs[k] == *key && k < old.len() {
+        if key_k == Some(key_n) && k < old.len() {
             out[p] = old[k];
         }
     }
@@ -226,8 +229,27 @@ impl NeighborList {
                 new_pairs.extend(v);
             }
             // By body pair, then capsule pair: the capsule pairs of one body pair (merged
-            // into physical contacts) are contiguous.
-            new_pairs.par_sort_unstable_by_key(|&p| order_key(caps, p));
+            // into physical contacts) are contiguous. The pairs come out by i, then j, and a
+            // body's capsule slots are contiguous, so the list is already by body i: only each
+            // body's run needs sorting, and only if it has several capsules i (a sphere's run
+            // is in order). A whole-list sort here cost a pour of spheres a third of its time.
+            let mut s = 0;
+            while s < new_pairs.len() {
+                let bi = caps[new_pairs[s].0 as usize].body;
+                let mut e = s + 1;
+                while e < new_pairs.len() && caps[new_pairs[e].0 as usize].body == bi {
+                    e += 1;
+                }
+                if new_pairs[s].0 != new_pairs[e - 1].0 {
+                    new_pairs[s..e].sort_unstable_by_key(|&p| order_key(caps, p));
+                }
+                s = e;
+            }
+            debug_assert!(
+                new_pairs
+                    .windows(2)
+                    .all(|w| order_key(caps, w[0]) < order_key(caps, w[1]))
+            );
         }
         // Carry the springs of pairs present in both lists (both sorted).
         if keep_history {

@@ -308,7 +308,9 @@ impl BodyCtx<'_> {
                 st.wall_contacts += fw.contacts;
                 st.contact_force += fw.contact_force_n;
                 st.contact_count += fw.contacts;
-                st.net_force += f.norm();
+                if self.balance {
+                    st.net_force += f.norm();
+                }
                 st.pe -= m * self.g.dot(&kb.x);
                 let stays = self
                     .sleep

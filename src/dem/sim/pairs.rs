@@ -118,6 +118,7 @@ impl Sim {
                     &coef,
                     dt,
                     &mut scratch,
+                    balance,
                     &mut on,
                 ),
                 (false, true) => eval_pairs::<false, true>(
@@ -131,6 +132,7 @@ impl Sim {
                     &coef,
                     dt,
                     &mut scratch,
+                    balance,
                     &mut on,
                 ),
                 (false, false) => eval_pairs::<false, false>(
@@ -144,6 +146,7 @@ impl Sim {
                     &coef,
                     dt,
                     &mut scratch,
+                    balance,
                     &mut on,
                 ),
             };
@@ -264,7 +267,8 @@ fn for_chunks<F>(
 /// spring and reports each physical contact to `on` (in list order of the carrying pair).
 /// The groups of two sleeping bodies keep their slots and springs (frozen, [`super::sleep`]);
 /// returns how many physical contacts they hold (their non-zero slots: a group writes each
-/// contact's force into one member) and the sum of those forces' magnitudes, N. `lc` (empty when sleeping is off) gets 0 for every frozen
+/// contact's force into one member) and, when `balance`, the sum of those forces'
+/// magnitudes, N (0 otherwise). `lc` (empty when sleeping is off) gets 0 for every frozen
 /// pair and 1 for every evaluated one: a sleeping body whose pairs are all frozen has the
 /// load it had, and the body pass reuses its sum.
 #[allow(clippy::too_many_arguments)]
@@ -280,6 +284,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
     coef: &LawCoefficients,
     dt: f64,
     scratch: &mut GroupScratch,
+    balance: bool,
     on: &mut impl FnMut(PhysicalContact),
 ) -> (u32, f64) {
     let mut frozen = 0u32;
@@ -304,7 +309,9 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
         if asleep {
             for o in oc[g0..g1].iter().filter(|o| o.f != Vec3::zeros()) {
                 frozen += 1;
-                frozen_force += o.f.norm();
+                if balance {
+                    frozen_force += o.f.norm();
+                }
             }
         } else if g1 == g0 + 1 {
             let h = if FRIC { &mut hc[g0] } else { &mut dummy };

@@ -57,6 +57,7 @@ impl Sim {
                 &self.coef,
                 0.0,
                 &mut scratch,
+                false,
                 &mut on,
             );
         } else {
@@ -71,6 +72,7 @@ impl Sim {
                 &self.coef,
                 0.0,
                 &mut scratch,
+                false,
                 &mut on,
             );
         }
