@@ -232,7 +232,8 @@ impl NeighborList {
             // into physical contacts) are contiguous. The pairs come out by i, then j, and a
             // body's capsule slots are contiguous, so the list is already by body i: only each
             // body's run needs sorting, and only if it has several capsules i (a sphere's run
-            // is in order). A whole-list sort here cost a pour of spheres a third of its time.
+            // is in order). The whole-list sort this replaces cost the 2,470-sphere paper pour
+            // 13 % of its wall time (835 s → 723 s, docs/dem.md).
             let mut s = 0;
             while s < new_pairs.len() {
                 let bi = caps[new_pairs[s].0 as usize].body;
