@@ -59,14 +59,6 @@ pub fn carry_by_pair<T: Copy + Default>(
     out
 }
 
-/// Per pair of `pairs` (in list order): 1 if it is the last capsule pair of its body pair.
-pub fn group_last(caps: &[CapsuleWorld], pairs: &[(u32, u32)]) -> Vec<u8> {
-    let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
-    (0..pairs.len())
-        .map(|p| u8::from(p + 1 == pairs.len() || body_pair(&pairs[p + 1]) != body_pair(&pairs[p])))
-        .collect()
-}
-
 /// The list and its per-body index.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
@@ -79,9 +71,6 @@ pub struct NeighborList {
     /// Work items of the pair pass: `pairs[chunks[c]..chunks[c+1]]`, about `chunk_pairs` each,
     /// cut only between body pairs (so a body pair's capsule pairs are in one item).
     pub chunks: Vec<u32>,
-    /// Per pair: 1 if it is the last capsule pair of its body pair (the pair pass walks the
-    /// groups without reading the bodies of the next pair).
-    pub group_last: Vec<u8>,
     pub entries: Vec<u32>,
     // Grid scratch, kept to avoid reallocation.
     cell_of: Vec<u32>,
@@ -273,7 +262,6 @@ impl NeighborList {
         if !self.pairs.is_empty() {
             self.chunks.push(self.pairs.len() as u32);
         }
-        self.group_last = group_last(caps, &self.pairs);
         // Per-body entries, in pair order.
         self.start.clear();
         self.start.resize(n_bodies + 1, 0);
@@ -307,7 +295,6 @@ impl NeighborList {
         self.pairs.capacity() * 8
             + self.history.capacity() * 24
             + (self.start.capacity() + self.entries.capacity() + self.chunks.capacity()) * 4
-            + self.group_last.capacity()
             + (self.cell_of.capacity() + self.cell_start.capacity() + self.cell_items.capacity())
                 * 4
     }

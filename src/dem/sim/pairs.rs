@@ -78,7 +78,6 @@ impl Sim {
         let fric = self.features.pair_tangential_history;
         let balance = self.measure_balance;
         let pairs = &self.nl.pairs;
-        let last = &self.nl.group_last;
         let bounds = &self.nl.chunks;
         let work = |_item: usize,
                     start: usize,
@@ -88,7 +87,6 @@ impl Sim {
                     st: &mut PairChunkStats| {
             *st = PairChunkStats::default();
             let pc = &pairs[start..start + oc.len()];
-            let gl = &last[start..start + oc.len()];
             let mut scratch = GroupScratch::default();
             let mut on = |p: PhysicalContact| {
                 st.contacts += 1;
@@ -109,7 +107,6 @@ impl Sim {
             let (frozen, frozen_force) = match (fric, rot) {
                 (true, _) => eval_pairs::<true, true>(
                     pc,
-                    gl,
                     oc,
                     hc,
                     lc,
@@ -123,7 +120,6 @@ impl Sim {
                 ),
                 (false, true) => eval_pairs::<false, true>(
                     pc,
-                    gl,
                     oc,
                     hc,
                     lc,
@@ -137,7 +133,6 @@ impl Sim {
                 ),
                 (false, false) => eval_pairs::<false, false>(
                     pc,
-                    gl,
                     oc,
                     hc,
                     lc,
@@ -275,7 +270,6 @@ fn for_chunks<F>(
 #[inline(always)]
 pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
     pc: &[(u32, u32)],
-    group_last: &[u8],
     oc: &mut [PairOut],
     hc: &mut [Vec3],
     lc: &mut [u8],
@@ -290,13 +284,14 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
     let mut frozen = 0u32;
     let mut frozen_force = 0.0;
     let mut dummy = Vec3::zeros();
+    let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
     let mut g0 = 0;
     while g0 < pc.len() {
-        let mut g1 = g0;
-        while group_last[g1] == 0 {
+        let key = body_pair(&pc[g0]);
+        let mut g1 = g0 + 1;
+        while g1 < pc.len() && body_pair(&pc[g1]) == key {
             g1 += 1;
         }
-        g1 += 1;
         let (i, j) = pc[g0];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let (ki, kj) = (&kin[ci.body as usize], &kin[cj.body as usize]);

@@ -5,7 +5,6 @@
 
 use super::pairs::{GroupScratch, PairOut, eval_pairs};
 use super::{Kin, Sim};
-use crate::dem::neighbor::group_last;
 use crate::dem::walls::{WallScratch, body_wall_contacts};
 use crate::dem::{ContactRecord, Vec3};
 
@@ -36,19 +35,10 @@ impl Sim {
         let mut outs = vec![PairOut::default(); self.nl.pairs.len()];
         let mut found = Vec::new();
         let mut scratch = GroupScratch::default();
-        // A restored state has its pairs but not yet the list built from them.
-        let fresh;
-        let group_last = if self.nl.group_last.len() == self.nl.pairs.len() {
-            &self.nl.group_last
-        } else {
-            fresh = group_last(&self.caps, &self.nl.pairs);
-            &fresh
-        };
         let mut on = |p: super::pairs::PhysicalContact| found.push((p.pair, p.geometry));
         if fric {
             let _frozen = eval_pairs::<true, true>(
                 &self.nl.pairs,
-                group_last,
                 &mut outs,
                 &mut hist,
                 &mut [],
@@ -63,7 +53,6 @@ impl Sim {
         } else {
             let _frozen = eval_pairs::<false, true>(
                 &self.nl.pairs,
-                group_last,
                 &mut outs,
                 &mut hist,
                 &mut [],
