@@ -181,6 +181,55 @@ pub(crate) struct WallScratch {
     merge: MergeScratch,
 }
 
+/// The contact of a one-sphere body (`cap.point`) with wall `w`: what [`body_wall_contacts`]
+/// gives for it, bit for bit, without the merge's buffers (a sphere has one cap, so one
+/// contact per wall at most). `hist` as there (its slot `(0·nw + w)·2`; the second end's slot
+/// is never touched, as a sphere has no second cap).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn sphere_wall_contact(
+    cap: &CapsuleWorld,
+    wall: &Wall,
+    w: usize,
+    hist: &mut [Vec3],
+    kb: &Kin,
+    coef: &LawCoefficients,
+    rotation: bool,
+    dt: f64,
+) -> Option<WallContact> {
+    debug_assert!(cap.point);
+    let friction = !hist.is_empty();
+    let slot = w * 2;
+    let Some(hit) = wall.point_hit(&cap.a, cap.radius) else {
+        if friction {
+            hist[slot] = Vec3::zeros();
+        }
+        return None;
+    };
+    let mut spring = if friction { hist[slot] } else { Vec3::zeros() };
+    let (force, point) = wall_force(
+        &hit,
+        cap,
+        kb,
+        wall,
+        coef,
+        rotation,
+        friction,
+        dt,
+        &mut spring,
+    );
+    if friction {
+        hist[slot] = spring;
+    }
+    Some(WallContact {
+        hit,
+        radius: cap.radius,
+        force,
+        point,
+        spring,
+    })
+}
+
 /// The physical contacts of one body (capsule slots `caps`, the real ones) with wall `w` of
 /// `nw`: every cap end within reach of the wall is a capsule contact; those of one touch are
 /// merged (the deepest carries it, all keep a copy of its spring). `hist` is the body's slice
@@ -234,6 +283,11 @@ pub(crate) fn body_wall_contacts(
         );
         (force, point, h)
     };
+    // Most bodies touch no wall: no merge to set up (its buffers and call cost as much as a
+    // sphere's whole wall check).
+    if s.hits.is_empty() {
+        return;
+    }
     if s.hits.len() == 1 {
         let (slot, end, hit) = s.hits[0];
         let spring = if friction {

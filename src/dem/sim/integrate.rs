@@ -12,7 +12,7 @@ use crate::dem::body::BodyTemplate;
 use crate::dem::law::LawCoefficients;
 use crate::dem::neighbor::CapsuleWorld;
 use crate::dem::rotation::{Quat, free_rotation, omega_from_l};
-use crate::dem::walls::{Wall, WallScratch, body_wall_contacts};
+use crate::dem::walls::{Wall, WallContact, WallScratch, body_wall_contacts, sphere_wall_contact};
 use crate::error::{Error, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -115,6 +115,7 @@ impl Sim {
         };
         let k = self.k_slots;
         let nw = self.walls.len();
+        let sleep = self.sleep.is_some();
         if ctx.wall_fric {
             self.kin
                 .par_chunks_mut(BODY_CHUNK)
@@ -125,7 +126,11 @@ impl Sim {
                 .zip(self.bstats.par_iter_mut())
                 .enumerate()
                 .for_each(|(c, (((((kn, bd), cp), rf), wh), st))| {
-                    ctx.chunk(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
+                    if sleep {
+                        ctx.chunk::<true>(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
+                    } else {
+                        ctx.chunk::<false>(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
+                    }
                 });
         } else {
             self.kin
@@ -136,7 +141,11 @@ impl Sim {
                 .zip(self.bstats.par_iter_mut())
                 .enumerate()
                 .for_each(|(c, ((((kn, bd), cp), rf), st))| {
-                    ctx.chunk(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
+                    if sleep {
+                        ctx.chunk::<true>(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
+                    } else {
+                        ctx.chunk::<false>(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
+                    }
                 });
         }
         let mut rep = StepReport::default();
@@ -218,9 +227,9 @@ pub(super) struct BodyCtx<'a> {
 impl BodyCtx<'_> {
     /// The sum of a body's pair slots (`entries`: its list entries, in list order); the force
     /// magnitudes (a square root per slot) only when sleeping needs them.
-    #[inline]
-    fn sum_slots(&self, entries: &[u32]) -> PairSums {
-        let loads = self.sleep.is_some();
+    #[inline(always)]
+    fn sum_slots<const SLEEP: bool>(&self, entries: &[u32]) -> PairSums {
+        let loads = SLEEP;
         let mut s = PairSums::default();
         for &e in entries {
             let o = &self.out[(e >> 1) as usize];
@@ -242,8 +251,10 @@ impl BodyCtx<'_> {
         s
     }
 
+    /// `SLEEP`: sleeping is on (`self.sleep` is Some); off, the rest bookkeeping is compiled
+    /// out of the loop every body walks.
     #[allow(clippy::too_many_arguments)]
-    fn chunk(
+    fn chunk<const SLEEP: bool>(
         &self,
         first: usize,
         kin: &mut [Kin],
@@ -258,6 +269,7 @@ impl BodyCtx<'_> {
         let nw = self.walls.len();
         let dt = self.dt;
         let mut wall_scratch = WallScratch::default();
+        let tracks_rest = SLEEP;
         for (bl, (kb, bd)) in kin.iter_mut().zip(bodies.iter_mut()).enumerate() {
             let b = first + bl;
             let (s0, s1) = (self.nl_start[b] as usize, self.nl_start[b + 1] as usize);
@@ -271,16 +283,20 @@ impl BodyCtx<'_> {
                 // A checkpoint of an older version kept no frozen record: start from rest.
                 kb.asleep = false;
             }
-            let ps = match bd.rest.frozen.as_deref_mut() {
-                Some(fr) if kb.asleep => match fr.pairs {
-                    Some(ps) if sealed(entries) => ps,
-                    _ => {
-                        let ps = self.sum_slots(entries);
-                        fr.pairs = Some(ps);
-                        ps
-                    }
-                },
-                _ => self.sum_slots(entries),
+            let ps = if kb.asleep {
+                match bd.rest.frozen.as_deref_mut() {
+                    Some(fr) => match fr.pairs {
+                        Some(ps) if sealed(entries) => ps,
+                        _ => {
+                            let ps = self.sum_slots::<true>(entries);
+                            fr.pairs = Some(ps);
+                            ps
+                        }
+                    },
+                    None => unreachable!("a sleeping body has its frozen record"),
+                }
+            } else {
+                self.sum_slots::<SLEEP>(entries)
             };
             let mut f = ps.force_n;
             let mut t = ps.torque_n_m;
@@ -330,51 +346,74 @@ impl BodyCtx<'_> {
             } else {
                 &mut []
             };
+            let mut add = |w: usize, wall: &Wall, c: WallContact| {
+                let fp = c.force;
+                let elastic = 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
+                    + 0.5 * self.coef.kt_half * c.spring.norm_squared();
+                st.elastic += elastic;
+                f += fp;
+                let fpn = if self.balance || tracks_rest {
+                    fp.norm()
+                } else {
+                    0.0
+                };
+                // The frozen record is only read when sleeping is on.
+                if tracks_rest {
+                    fw.force_n += fp;
+                    fw.elastic_j += elastic;
+                    fw.on_wall_n[w] -= fp;
+                    fw.contact_force_n += fpn;
+                    fw.contacts += 1;
+                }
+                if self.rot {
+                    let tp = (c.point - kb.x).cross(&fp);
+                    t += tp;
+                    if tracks_rest {
+                        fw.torque_n_m += tp;
+                    }
+                }
+                st.wall_force[w] -= fp;
+                st.wall_work += fp.dot(&wall.velocity()) * dt;
+                st.wall_contacts += 1;
+                st.contact_force += fpn;
+                st.contact_count += 1;
+                let ratio = c.hit.overlap / (2.0 * c.radius);
+                if ratio > st.wall_ratio {
+                    st.wall_ratio = ratio;
+                    st.wall_body = b as u32;
+                }
+            };
+            // A sphere has one cap per wall, so nothing to merge: the direct check.
+            let sphere = nc == 1 && body_caps[0].point;
             for (w, wall) in self.walls.iter().enumerate() {
-                body_wall_contacts(
-                    body_caps,
-                    wall,
-                    w,
-                    nw,
-                    body_hist,
-                    kb,
-                    &self.coef,
-                    self.rot,
-                    dt,
-                    &mut wall_scratch,
-                    |c| {
-                        let fp = c.force;
-                        let elastic = 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
-                            + 0.5 * self.coef.kt_half * c.spring.norm_squared();
-                        st.elastic += elastic;
-                        f += fp;
-                        fw.force_n += fp;
-                        fw.elastic_j += elastic;
-                        fw.on_wall_n[w] -= fp;
-                        let fpn = if self.balance || self.sleep.is_some() {
-                            fp.norm()
-                        } else {
-                            0.0
-                        };
-                        fw.contact_force_n += fpn;
-                        fw.contacts += 1;
-                        if self.rot {
-                            let tp = (c.point - kb.x).cross(&fp);
-                            t += tp;
-                            fw.torque_n_m += tp;
-                        }
-                        st.wall_force[w] -= fp;
-                        st.wall_work += fp.dot(&wall.velocity()) * dt;
-                        st.wall_contacts += 1;
-                        st.contact_force += fpn;
-                        st.contact_count += 1;
-                        let ratio = c.hit.overlap / (2.0 * c.radius);
-                        if ratio > st.wall_ratio {
-                            st.wall_ratio = ratio;
-                            st.wall_body = b as u32;
-                        }
-                    },
-                );
+                if sphere {
+                    if let Some(c) = sphere_wall_contact(
+                        &body_caps[0],
+                        wall,
+                        w,
+                        body_hist,
+                        kb,
+                        &self.coef,
+                        self.rot,
+                        dt,
+                    ) {
+                        add(w, wall, c);
+                    }
+                } else {
+                    body_wall_contacts(
+                        body_caps,
+                        wall,
+                        w,
+                        nw,
+                        body_hist,
+                        kb,
+                        &self.coef,
+                        self.rot,
+                        dt,
+                        &mut wall_scratch,
+                        |c| add(w, wall, c),
+                    );
+                }
             }
             f += self.g * m;
             if self.balance {
@@ -462,7 +501,7 @@ impl BodyCtx<'_> {
             {
                 st.bad = b as u32 + 1;
             }
-            if let Some(sp) = &self.sleep {
+            if let Some(sp) = self.sleep.as_ref().filter(|_| SLEEP) {
                 carried += fw.contact_force_n;
                 if sp.slow(&kb.v, &kb.w, r_bound) && sp.balanced(&f, &t, weight, carried, r_bound) {
                     bd.rest.quiet_steps = bd.rest.quiet_steps.saturating_add(1);

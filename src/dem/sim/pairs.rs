@@ -77,6 +77,8 @@ impl Sim {
         let rot = self.features.rotation;
         let fric = self.features.pair_tangential_history;
         let balance = self.measure_balance;
+        // Every body one capsule: each body pair is one capsule pair.
+        let one = self.k_slots == 1;
         let pairs = &self.nl.pairs;
         let bounds = &self.nl.chunks;
         let work = |_item: usize,
@@ -104,46 +106,30 @@ impl Sim {
                 }
             };
             // The model's branches are taken once per item, not per pair.
-            let (frozen, frozen_force) = match (fric, rot) {
-                (true, _) => eval_pairs::<true, true>(
-                    pc,
-                    oc,
-                    hc,
-                    lc,
-                    caps,
-                    kin,
-                    &coef,
-                    dt,
-                    &mut scratch,
-                    balance,
-                    &mut on,
-                ),
-                (false, true) => eval_pairs::<false, true>(
-                    pc,
-                    oc,
-                    hc,
-                    lc,
-                    caps,
-                    kin,
-                    &coef,
-                    dt,
-                    &mut scratch,
-                    balance,
-                    &mut on,
-                ),
-                (false, false) => eval_pairs::<false, false>(
-                    pc,
-                    oc,
-                    hc,
-                    lc,
-                    caps,
-                    kin,
-                    &coef,
-                    dt,
-                    &mut scratch,
-                    balance,
-                    &mut on,
-                ),
+            macro_rules! run {
+                ($fric:literal, $rot:literal, $one:literal) => {
+                    eval_pairs::<$fric, $rot, $one>(
+                        pc,
+                        oc,
+                        hc,
+                        lc,
+                        caps,
+                        kin,
+                        &coef,
+                        dt,
+                        &mut scratch,
+                        balance,
+                        &mut on,
+                    )
+                };
+            }
+            let (frozen, frozen_force) = match (fric, rot, one) {
+                (true, _, false) => run!(true, true, false),
+                (true, _, true) => run!(true, true, true),
+                (false, true, false) => run!(false, true, false),
+                (false, true, true) => run!(false, true, true),
+                (false, false, false) => run!(false, false, false),
+                (false, false, true) => run!(false, false, true),
             };
             st.contacts += frozen;
             st.contact_force += 2.0 * frozen_force;
@@ -265,10 +251,12 @@ fn for_chunks<F>(
 /// contact's force into one member) and, when `balance`, the sum of those forces'
 /// magnitudes, N (0 otherwise). `lc` (empty when sleeping is off) gets 0 for every frozen
 /// pair and 1 for every evaluated one: a sleeping body whose pairs are all frozen has the
-/// load it had, and the body pass reuses its sum.
+/// load it had, and the body pass reuses its sum. `ONE`: every body has one capsule (spheres),
+/// so every body pair is one capsule pair and the group scan is skipped; false is right for
+/// any scene.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
+pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     pc: &[(u32, u32)],
     oc: &mut [PairOut],
     hc: &mut [Vec3],
@@ -287,10 +275,12 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool>(
     let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
     let mut g0 = 0;
     while g0 < pc.len() {
-        let key = body_pair(&pc[g0]);
         let mut g1 = g0 + 1;
-        while g1 < pc.len() && body_pair(&pc[g1]) == key {
-            g1 += 1;
+        if !ONE {
+            let key = body_pair(&pc[g0]);
+            while g1 < pc.len() && body_pair(&pc[g1]) == key {
+                g1 += 1;
+            }
         }
         let (i, j) = pc[g0];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);

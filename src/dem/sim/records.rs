@@ -37,7 +37,7 @@ impl Sim {
         let mut scratch = GroupScratch::default();
         let mut on = |p: super::pairs::PhysicalContact| found.push((p.pair, p.geometry));
         if fric {
-            let _frozen = eval_pairs::<true, true>(
+            let _frozen = eval_pairs::<true, true, false>(
                 &self.nl.pairs,
                 &mut outs,
                 &mut hist,
@@ -51,7 +51,7 @@ impl Sim {
                 &mut on,
             );
         } else {
-            let _frozen = eval_pairs::<false, true>(
+            let _frozen = eval_pairs::<false, true, false>(
                 &self.nl.pairs,
                 &mut outs,
                 &mut hist,
