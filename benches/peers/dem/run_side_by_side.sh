@@ -19,20 +19,28 @@ NB=10000; NT=2000; [ "$QUICK" = 1 ] && { NB=3000; NT=1000; }
 if ! command -v liggghts >/dev/null; then
   apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y liggghts python3-numpy python3-scipy
 fi
+# The decks' helpers need numpy and scipy: the first python3 on PATH may be another install
+# (pyenv) without them, so fall back to Debian's, installing its packages if need be.
+PY=python3
+if ! $PY -c 'import numpy, scipy' 2>/dev/null; then
+  PY=/usr/bin/python3
+  $PY -c 'import numpy, scipy' 2>/dev/null ||
+    { apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y python3-numpy python3-scipy; }
+fi
 rm -rf "$WORK"; mkdir -p "$WORK"; cp -r "$PEERS"/. "$WORK"/; cd "$WORK"
 echo "# load at start: $(cat /proc/loadavg)"
-[ -f tetrapod.multisphere ] || python3 make_tetrapod.py > tetrapod_geometry.txt
+[ -f tetrapod.multisphere ] || $PY make_tetrapod.py > tetrapod_geometry.txt
 MPI2="mpirun --allow-run-as-root --oversubscribe -np 2"
 loop() { grep -A0 "Loop time" "$1" | tail -1; }
 # spheres: full pour (nbench small), then the timed settled-bed runs from the restart
 liggghts -in pour_spheres.in -var tag sph -var nbench 100 -log log.sph_pour > sph_pour.out
-python3 porosity.py sph_final.dump > sph_porosity.txt
+$PY porosity.py sph_final.dump > sph_porosity.txt
 liggghts -in pour_spheres.in -var stage 2 -var rin sph_final.restart -var nbench $NB -log none > bench_sph_np1.out
 $MPI2 liggghts -in pour_spheres.in -var stage 2 -var rin sph_final.restart -var nbench $NB -var px 2 -var py 1 -var pz 1 -log none > bench_sph_np2.out
 # tetrapods: pour (4 batches) without settling, then the timed run on the restart
 liggghts -in pour_tetrapods.in -var stage 1 -var N 500 -var nb 4 -var tfall 0.35 -var tag tet -log log.tet_pour > tet_pour.out
 liggghts -in pour_tetrapods.in -var stage 3 -var rin tet_pour.restart -var nbench $NT -log none > bench_tet_np1.out
-python3 - "$WORK" <<'PY' > liggghts_rates.txt
+$PY - "$WORK" <<'PY' > liggghts_rates.txt
 import re, sys, glob, os
 d = sys.argv[1]
 rx = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
@@ -50,7 +58,7 @@ cat sph_porosity.txt
 cd "$ROOT"
 if [ "$QUICK" = 1 ]; then export DEM_BENCH_QUICK=1; fi
 cargo bench --bench dem_speed 2>/dev/null | tee "$WORK/aggfab_speed.txt"
-python3 - "$WORK" <<'PY'
+$PY - "$WORK" <<'PY'
 import sys, re
 d = sys.argv[1]
 L = dict(l.split()[1:3] for l in open(d + "/liggghts_rates.txt") if l.startswith("LIGGGHTS"))
