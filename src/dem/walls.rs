@@ -181,6 +181,35 @@ pub(crate) struct WallScratch {
     merge: MergeScratch,
 }
 
+/// A wall contact that is a physical contact alone (nothing to merge it with): its force from
+/// its own spring (`spring`: the slot, advanced in place; None without friction).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn lone_contact(
+    hit: WallHit,
+    cap: &CapsuleWorld,
+    spring: Option<&mut Vec3>,
+    kb: &Kin,
+    wall: &Wall,
+    coef: &LawCoefficients,
+    rotation: bool,
+    dt: f64,
+) -> WallContact {
+    let friction = spring.is_some();
+    let mut h = spring.as_deref().copied().unwrap_or_else(Vec3::zeros);
+    let (force, point) = wall_force(&hit, cap, kb, wall, coef, rotation, friction, dt, &mut h);
+    if let Some(slot) = spring {
+        *slot = h;
+    }
+    WallContact {
+        hit,
+        radius: cap.radius,
+        force,
+        point,
+        spring: h,
+    }
+}
+
 /// The contact of a one-sphere body (`cap.point`) with wall `w`: what [`body_wall_contacts`]
 /// gives for it, bit for bit, without the merge's buffers (a sphere has one cap, so one
 /// contact per wall at most). `hist` as there (its slot `(0·nw + w)·2`; the second end's slot
@@ -206,28 +235,12 @@ pub(crate) fn sphere_wall_contact(
         }
         return None;
     };
-    let mut spring = if friction { hist[slot] } else { Vec3::zeros() };
-    let (force, point) = wall_force(
-        &hit,
-        cap,
-        kb,
-        wall,
-        coef,
-        rotation,
-        friction,
-        dt,
-        &mut spring,
-    );
-    if friction {
-        hist[slot] = spring;
-    }
-    Some(WallContact {
-        hit,
-        radius: cap.radius,
-        force,
-        point,
-        spring,
-    })
+    let spring = if friction {
+        Some(&mut hist[slot])
+    } else {
+        None
+    };
+    Some(lone_contact(hit, cap, spring, kb, wall, coef, rotation, dt))
 }
 
 /// The physical contacts of one body (capsule slots `caps`, the real ones) with wall `w` of
@@ -291,21 +304,20 @@ pub(crate) fn body_wall_contacts(
     if s.hits.len() == 1 {
         let (slot, end, hit) = s.hits[0];
         let spring = if friction {
-            hist[idx(slot, end)]
+            Some(&mut hist[idx(slot, end)])
         } else {
-            Vec3::zeros()
+            None
         };
-        let (force, point, spring) = force_of(slot, spring, &hit);
-        if friction {
-            hist[idx(slot, end)] = spring;
-        }
-        on(WallContact {
+        on(lone_contact(
             hit,
-            radius: caps[slot].radius,
-            force,
-            point,
+            &caps[slot],
             spring,
-        });
+            kb,
+            wall,
+            coef,
+            rotation,
+            dt,
+        ));
         return;
     }
     s.cands.clear();
