@@ -229,7 +229,6 @@ impl BodyCtx<'_> {
     /// magnitudes (a square root per slot) only when sleeping needs them.
     #[inline(always)]
     fn sum_slots<const SLEEP: bool>(&self, entries: &[u32]) -> PairSums {
-        let loads = SLEEP;
         let mut s = PairSums::default();
         for &e in entries {
             let o = &self.out[(e >> 1) as usize];
@@ -240,7 +239,7 @@ impl BodyCtx<'_> {
                 s.force_n += o.f;
                 s.torque_n_m += o.tj;
             }
-            if loads {
+            if SLEEP {
                 let fm = o.f.norm();
                 if fm > 0.0 {
                     s.contact_force_n += fm;
@@ -269,7 +268,6 @@ impl BodyCtx<'_> {
         let nw = self.walls.len();
         let dt = self.dt;
         let mut wall_scratch = WallScratch::default();
-        let tracks_rest = SLEEP;
         for (bl, (kb, bd)) in kin.iter_mut().zip(bodies.iter_mut()).enumerate() {
             let b = first + bl;
             let (s0, s1) = (self.nl_start[b] as usize, self.nl_start[b + 1] as usize);
@@ -352,13 +350,13 @@ impl BodyCtx<'_> {
                     + 0.5 * self.coef.kt_half * c.spring.norm_squared();
                 st.elastic += elastic;
                 f += fp;
-                let fpn = if self.balance || tracks_rest {
+                let fpn = if self.balance || SLEEP {
                     fp.norm()
                 } else {
                     0.0
                 };
                 // The frozen record is only read when sleeping is on.
-                if tracks_rest {
+                if SLEEP {
                     fw.force_n += fp;
                     fw.elastic_j += elastic;
                     fw.on_wall_n[w] -= fp;
@@ -368,7 +366,7 @@ impl BodyCtx<'_> {
                 if self.rot {
                     let tp = (c.point - kb.x).cross(&fp);
                     t += tp;
-                    if tracks_rest {
+                    if SLEEP {
                         fw.torque_n_m += tp;
                     }
                 }
