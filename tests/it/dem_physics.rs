@@ -407,6 +407,69 @@ fn results_do_not_depend_on_threads_or_neighbour_list_rebuilds() {
 }
 
 #[test]
+fn the_four_lane_sphere_kernel_gives_the_scalar_kernels_bits() {
+    // 250 spheres of three sizes (so three masses) poured into a pile with the SPEC pour's
+    // friction, 15000 steps, with the four-lane pair kernel and with the scalar one: positions,
+    // velocities and spins bit for bit (dem::sim::pairs_x4: the same operations per lane).
+    let run = |lanes: bool| {
+        let s = [sphere(5.0), sphere(6.0), sphere(7.0)];
+        let walls = vec![
+            floor(),
+            Wall::Cylinder {
+                center_x_m: 0.0,
+                center_y_m: 0.0,
+                radius_m: 0.05,
+            },
+        ];
+        let p = params(ContactLaw::SPEC_POUR, 2e-5, 9.81, Integrator::Verlet);
+        let mut sim = Sim::new(p, s.to_vec(), walls).unwrap();
+        let used = sim.set_lane_kernel(lanes);
+        for k in 0..250 {
+            let (i, j, l) = (k % 7, (k / 7) % 7, k / 49);
+            let x = Vec3::new(
+                -0.0285 + 0.0095 * i as f64,
+                -0.0285 + 0.0095 * j as f64,
+                0.006 + 0.011 * l as f64,
+            );
+            sim.add_body(
+                k % 3,
+                1.0,
+                x,
+                Quat::IDENTITY,
+                Vec3::new(0.2 * ((k % 5) as f64 - 2.0), 0.1, -0.3),
+                Vec3::zeros(),
+            )
+            .unwrap();
+        }
+        for _ in 0..15000 {
+            sim.step().unwrap();
+        }
+        (sim, used)
+    };
+    let (a, lanes_used) = run(true);
+    let (b, _) = run(false);
+    if !lanes_used {
+        eprintln!("no AVX here: both runs took the scalar kernel");
+    }
+    assert!(
+        a.last.pair_contacts > 200,
+        "the pile must be touching: {}",
+        a.last.pair_contacts
+    );
+    assert!(same_bits(&a, &b), "four-lane and scalar kernels differ");
+    for i in 0..a.n_bodies() {
+        let (va, vb) = (a.velocity(i), b.velocity(i));
+        assert!(
+            va.iter()
+                .zip(vb.iter())
+                .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "body {i}: velocity {va:?} vs {vb:?}"
+        );
+    }
+    assert_eq!(a.last.elastic_j.to_bits(), b.last.elastic_j.to_bits());
+}
+
+#[test]
 fn a_run_models_only_what_its_scene_requires() {
     let s = sphere(5.0);
     let t = tetrapod();

@@ -344,43 +344,48 @@ impl BodyCtx<'_> {
             } else {
                 &mut []
             };
-            let mut add = |w: usize, wall: &Wall, c: WallContact| {
-                let fp = c.force;
-                let elastic = 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
-                    + 0.5 * self.coef.kt_half * c.spring.norm_squared();
-                st.elastic += elastic;
-                f += fp;
-                let fpn = if self.balance || SLEEP {
-                    fp.norm()
-                } else {
-                    0.0
-                };
-                // The frozen record is only read when sleeping is on.
-                if SLEEP {
-                    fw.force_n += fp;
-                    fw.elastic_j += elastic;
-                    fw.on_wall_n[w] -= fp;
-                    fw.contact_force_n += fpn;
-                    fw.contacts += 1;
-                }
-                if self.rot {
-                    let tp = (c.point - kb.x).cross(&fp);
-                    t += tp;
+            // A macro, not a closure: the closure's inlining into this loop came and went with
+            // unrelated changes elsewhere in the crate (perf: 4-12 % of the body pass).
+            macro_rules! add {
+                ($w:expr, $wall:expr, $c:expr) => {{
+                    let (w, wall, c): (usize, &Wall, WallContact) = ($w, $wall, $c);
+                    let fp = c.force;
+                    let elastic = 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
+                        + 0.5 * self.coef.kt_half * c.spring.norm_squared();
+                    st.elastic += elastic;
+                    f += fp;
+                    let fpn = if self.balance || SLEEP {
+                        fp.norm()
+                    } else {
+                        0.0
+                    };
+                    // The frozen record is only read when sleeping is on.
                     if SLEEP {
-                        fw.torque_n_m += tp;
+                        fw.force_n += fp;
+                        fw.elastic_j += elastic;
+                        fw.on_wall_n[w] -= fp;
+                        fw.contact_force_n += fpn;
+                        fw.contacts += 1;
                     }
-                }
-                st.wall_force[w] -= fp;
-                st.wall_work += fp.dot(&wall.velocity()) * dt;
-                st.wall_contacts += 1;
-                st.contact_force += fpn;
-                st.contact_count += 1;
-                let ratio = c.hit.overlap / (2.0 * c.radius);
-                if ratio > st.wall_ratio {
-                    st.wall_ratio = ratio;
-                    st.wall_body = b as u32;
-                }
-            };
+                    if self.rot {
+                        let tp = (c.point - kb.x).cross(&fp);
+                        t += tp;
+                        if SLEEP {
+                            fw.torque_n_m += tp;
+                        }
+                    }
+                    st.wall_force[w] -= fp;
+                    st.wall_work += fp.dot(&wall.velocity()) * dt;
+                    st.wall_contacts += 1;
+                    st.contact_force += fpn;
+                    st.contact_count += 1;
+                    let ratio = c.hit.overlap / (2.0 * c.radius);
+                    if ratio > st.wall_ratio {
+                        st.wall_ratio = ratio;
+                        st.wall_body = b as u32;
+                    }
+                }};
+            }
             // A sphere has one cap per wall, so nothing to merge: the direct check.
             let sphere = nc == 1 && body_caps[0].point;
             for (w, wall) in self.walls.iter().enumerate() {
@@ -395,7 +400,7 @@ impl BodyCtx<'_> {
                         self.rot,
                         dt,
                     ) {
-                        add(w, wall, c);
+                        add!(w, wall, c);
                     }
                 } else {
                     body_wall_contacts(
@@ -409,7 +414,7 @@ impl BodyCtx<'_> {
                         self.rot,
                         dt,
                         &mut wall_scratch,
-                        |c| add(w, wall, c),
+                        |c| add!(w, wall, c),
                     );
                 }
             }

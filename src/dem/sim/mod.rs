@@ -19,6 +19,7 @@
 pub mod integrate;
 pub mod merge;
 pub mod pairs;
+mod pairs_x4;
 pub mod records;
 pub mod sleep;
 pub mod state;
@@ -182,6 +183,9 @@ pub struct Sim {
     /// Whether steps measure [`StepReport::unbalanced_force_ratio`] (a square root per
     /// contact and per body: only the piston's hold reads it).
     pub(crate) measure_balance: bool,
+    /// Sphere pairs go through the four-lane kernel ([`pairs_x4`]) where the CPU has it; the
+    /// same bits either way ([`Sim::set_lane_kernel`]).
+    lanes: bool,
 }
 
 /// The serialisable part of a [`Sim`] (checkpoints).
@@ -266,7 +270,16 @@ impl Sim {
             last: StepReport::default(),
             sleep: None,
             measure_balance: true,
+            lanes: pairs_x4::available(),
         })
+    }
+
+    /// Use the four-lane sphere pair kernel (default: where the CPU has it) or the scalar one.
+    /// The results are bit-identical; this is for tests and benchmarks. Returns whether the
+    /// lane kernel is now in use (false when asked for on a CPU without it).
+    pub fn set_lane_kernel(&mut self, on: bool) -> bool {
+        self.lanes = on && pairs_x4::available();
+        self.lanes
     }
 
     pub fn n_bodies(&self) -> usize {

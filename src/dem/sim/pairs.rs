@@ -10,6 +10,7 @@
 //! slots, so the pass is bit-identical for any thread count.
 
 use super::merge::{Candidate, MergeScratch, resolve};
+use super::pairs_x4::{self, LaneContact};
 use super::{Kin, Sim};
 use crate::dem::Vec3;
 use crate::dem::law::{LawCoefficients, tangential_force};
@@ -77,6 +78,7 @@ impl Sim {
         let rot = self.features.rotation;
         let fric = self.features.pair_tangential_history;
         let balance = self.measure_balance;
+        let lanes = self.lanes;
         // Every body one capsule: each body pair is one capsule pair.
         let one = self.k_slots == 1;
         let pairs = &self.nl.pairs;
@@ -119,6 +121,7 @@ impl Sim {
                         dt,
                         &mut scratch,
                         balance,
+                        lanes,
                         &mut on,
                     )
                 };
@@ -253,7 +256,8 @@ fn for_chunks<F>(
 /// pair and 1 for every evaluated one: a sleeping body whose pairs are all frozen has the
 /// load it had, and the body pass reuses its sum. `ONE`: every body has one capsule (spheres),
 /// so every body pair is one capsule pair and the group scan is skipped; false is right for
-/// any scene.
+/// any scene. `lanes`: sphere pairs four at a time ([`super::pairs_x4`], same bits) where the
+/// case is covered (springs, rotation, one capsule per body, sleeping off).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
@@ -267,14 +271,46 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     dt: f64,
     scratch: &mut GroupScratch,
     balance: bool,
+    lanes: bool,
     on: &mut impl FnMut(PhysicalContact),
 ) -> (u32, f64) {
     let mut frozen = 0u32;
     let mut frozen_force = 0.0;
     let mut dummy = Vec3::zeros();
     let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
+    let lanes = lanes && ONE && FRIC && ROT && lc.is_empty();
     let mut g0 = 0;
     while g0 < pc.len() {
+        if lanes {
+            let base = g0;
+            let done = pairs_x4::run(
+                &pc[g0..],
+                &mut oc[g0..],
+                &mut hc[g0..],
+                caps,
+                kin,
+                coef,
+                dt,
+                &mut |l, r: &LaneContact, force| {
+                    on(PhysicalContact {
+                        pair: base + l,
+                        geometry: SegmentContact {
+                            distance: r.distance,
+                            normal: r.normal,
+                            point: r.point,
+                            parallel: false,
+                        },
+                        ratio: r.ratio,
+                        elastic: r.elastic,
+                        force,
+                    })
+                },
+            );
+            g0 += done;
+            if g0 == pc.len() {
+                break;
+            }
+        }
         let mut g1 = g0 + 1;
         if !ONE {
             let key = body_pair(&pc[g0]);

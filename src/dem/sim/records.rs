@@ -48,6 +48,7 @@ impl Sim {
                 0.0,
                 &mut scratch,
                 false,
+                false,
                 &mut on,
             );
         } else {
@@ -61,6 +62,7 @@ impl Sim {
                 &self.coef,
                 0.0,
                 &mut scratch,
+                false,
                 false,
                 &mut on,
             );
