@@ -330,6 +330,18 @@ fn bodies_at_rest_on_the_floor_carry_their_weight() {
     }
 }
 
+/// Site `k` of a square lattice of `side` × `side` columns centred on the axis, `spacing_m`
+/// apart, layers from `z0_m` every `dz_m`.
+fn lattice_site(k: usize, side: usize, spacing_m: f64, z0_m: f64, dz_m: f64) -> Vec3 {
+    let (i, j, l) = (k % side, (k / side) % side, k / (side * side));
+    let half = 0.5 * (side - 1) as f64 * spacing_m;
+    Vec3::new(
+        -half + spacing_m * i as f64,
+        -half + spacing_m * j as f64,
+        z0_m + dz_m * l as f64,
+    )
+}
+
 fn little_pile(threads: usize, skin: f64, law: ContactLaw, steps: usize) -> Sim {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -351,12 +363,7 @@ fn little_pile(threads: usize, skin: f64, law: ContactLaw, steps: usize) -> Sim 
         p.skin_m = skin;
         let mut sim = Sim::new(p, vec![t, s], walls).unwrap();
         for k in 0..300 {
-            let (i, j, l) = (k % 5, (k / 5) % 5, k / 25);
-            let x = Vec3::new(
-                -0.07 + 0.035 * i as f64,
-                -0.07 + 0.035 * j as f64,
-                0.018 + 0.035 * l as f64,
-            );
+            let x = lattice_site(k, 5, 0.035, 0.018, 0.035);
             sim.add_body(
                 k % 2,
                 1.0,
@@ -425,12 +432,7 @@ fn the_four_lane_sphere_kernel_gives_the_scalar_kernels_bits() {
         let mut sim = Sim::new(p, s.to_vec(), walls).unwrap();
         let used = sim.set_lane_kernel(lanes);
         for k in 0..250 {
-            let (i, j, l) = (k % 7, (k / 7) % 7, k / 49);
-            let x = Vec3::new(
-                -0.0285 + 0.0095 * i as f64,
-                -0.0285 + 0.0095 * j as f64,
-                0.006 + 0.011 * l as f64,
-            );
+            let x = lattice_site(k, 7, 0.0095, 0.006, 0.011);
             sim.add_body(
                 k % 3,
                 1.0,

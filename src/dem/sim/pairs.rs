@@ -283,29 +283,35 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     while g0 < pc.len() {
         if lanes {
             let base = g0;
-            let done = pairs_x4::run(
-                &pc[g0..],
-                &mut oc[g0..],
-                &mut hc[g0..],
-                caps,
-                kin,
-                coef,
-                dt,
-                &mut |l, r: &LaneContact, force| {
-                    on(PhysicalContact {
-                        pair: base + l,
-                        geometry: SegmentContact {
-                            distance: r.distance,
-                            normal: r.normal,
-                            point: r.point,
-                            parallel: false,
-                        },
-                        ratio: r.ratio,
-                        elastic: r.elastic,
-                        force,
-                    })
-                },
-            );
+            #[cfg(not(target_arch = "x86_64"))]
+            let done = 0;
+            // SAFETY: the simulation sets its lane flag only where `available()` found AVX.
+            #[cfg(target_arch = "x86_64")]
+            let done = unsafe {
+                pairs_x4::sphere_pairs_x4(
+                    &pc[g0..],
+                    &mut oc[g0..],
+                    &mut hc[g0..],
+                    caps,
+                    kin,
+                    coef,
+                    dt,
+                    &mut |l, r: &LaneContact, force| {
+                        on(PhysicalContact {
+                            pair: base + l,
+                            geometry: SegmentContact {
+                                distance: r.distance,
+                                normal: r.normal,
+                                point: r.point,
+                                parallel: false,
+                            },
+                            ratio: r.ratio,
+                            elastic: r.elastic,
+                            force,
+                        })
+                    },
+                )
+            };
             g0 += done;
             if g0 == pc.len() {
                 break;

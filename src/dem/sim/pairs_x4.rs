@@ -310,31 +310,6 @@ pub(crate) unsafe fn sphere_pairs_x4(
     done
 }
 
-/// [`sphere_pairs_x4`]; the simulation enables the lanes only where [`available`].
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn run(
-    pc: &[(u32, u32)],
-    oc: &mut [PairOut],
-    hc: &mut [Vec3],
-    caps: &[CapsuleWorld],
-    kin: &[Kin],
-    coef: &LawCoefficients,
-    dt: f64,
-    on: &mut impl FnMut(usize, &LaneContact, Vec3),
-) -> usize {
-    #[cfg(target_arch = "x86_64")]
-    {
-        // SAFETY: the simulation sets its lane flag only where `available()` found AVX.
-        unsafe { sphere_pairs_x4(pc, oc, hc, caps, kin, coef, dt, on) }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = (pc, oc, hc, caps, kin, coef, dt, on);
-        unreachable!("the lane kernel is only enabled on x86-64 with AVX")
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::pairs::{GroupScratch, PhysicalContact, eval_pairs};
