@@ -10,7 +10,6 @@
 //! slots, so the pass is bit-identical for any thread count.
 
 use super::merge::{Candidate, MergeScratch, resolve};
-use super::pairs_x4::{self, LaneContact};
 use super::{Kin, Sim};
 use crate::dem::Vec3;
 use crate::dem::law::{LawCoefficients, tangential_force};
@@ -282,13 +281,14 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     let mut g0 = 0;
     while g0 < pc.len() {
         if lanes {
-            let base = g0;
             #[cfg(not(target_arch = "x86_64"))]
             let done = 0;
+            #[cfg(target_arch = "x86_64")]
+            let base = g0;
             // SAFETY: the simulation sets its lane flag only where `available()` found AVX.
             #[cfg(target_arch = "x86_64")]
             let done = unsafe {
-                pairs_x4::sphere_pairs_x4(
+                super::pairs_x4::sphere_pairs_x4(
                     &pc[g0..],
                     &mut oc[g0..],
                     &mut hc[g0..],
@@ -296,7 +296,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                     kin,
                     coef,
                     dt,
-                    &mut |l, r: &LaneContact, force| {
+                    &mut |l, r: &super::pairs_x4::LaneContact, force| {
                         on(PhysicalContact {
                             pair: base + l,
                             geometry: SegmentContact {

@@ -23,6 +23,7 @@ use crate::dem::law::LawCoefficients;
 use crate::dem::neighbor::CapsuleWorld;
 
 /// What one lane reports for a touching pair (the rest of a physical contact is in its slot).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct LaneContact {
     pub distance: f64,
@@ -47,6 +48,7 @@ pub(crate) fn available() -> bool {
 }
 
 /// Whether four pairs can go through the kernel: all spheres, nobody asleep.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 #[inline(always)]
 pub(crate) fn fits(pc4: &[(u32, u32)], caps: &[CapsuleWorld], kin: &[Kin]) -> bool {
     pc4.iter().all(|&(i, j)| {
