@@ -417,7 +417,8 @@ fn results_do_not_depend_on_threads_or_neighbour_list_rebuilds() {
 fn the_four_lane_sphere_kernel_gives_the_scalar_kernels_bits() {
     // 250 spheres of three sizes (so three masses) poured into a pile with the SPEC pour's
     // friction, 15000 steps, with the four-lane pair kernel and with the scalar one: positions,
-    // velocities and spins bit for bit (dem::sim::pairs_x4: the same operations per lane).
+    // velocities and the elastic energy bit for bit (dem::sim::pairs_x4: the same operations
+    // per lane).
     let run = |lanes: bool| {
         let s = [sphere(5.0), sphere(6.0), sphere(7.0)];
         let walls = vec![

@@ -344,8 +344,8 @@ impl BodyCtx<'_> {
             } else {
                 &mut []
             };
-            // A macro, not a closure: the closure's inlining into this loop came and went with
-            // unrelated changes elsewhere in the crate (perf: 4-12 % of the body pass).
+            // A macro, not a closure: the closure went out of line when the lane pair kernel was
+            // added elsewhere in the crate (perf: 4 % of all samples, ~8 % of the body pass).
             macro_rules! add {
                 ($w:expr, $wall:expr, $c:expr) => {{
                     let (w, wall, c): (usize, &Wall, WallContact) = ($w, $wall, $c);

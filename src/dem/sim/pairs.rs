@@ -283,8 +283,6 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
         if lanes {
             #[cfg(not(target_arch = "x86_64"))]
             let done = 0;
-            #[cfg(target_arch = "x86_64")]
-            let base = g0;
             // SAFETY: the simulation sets its lane flag only where `available()` found AVX.
             #[cfg(target_arch = "x86_64")]
             let done = unsafe {
@@ -296,20 +294,8 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                     kin,
                     coef,
                     dt,
-                    &mut |l, r: &super::pairs_x4::LaneContact, force| {
-                        on(PhysicalContact {
-                            pair: base + l,
-                            geometry: SegmentContact {
-                                distance: r.distance,
-                                normal: r.normal,
-                                point: r.point,
-                                parallel: false,
-                            },
-                            ratio: r.ratio,
-                            elastic: r.elastic,
-                            force,
-                        })
-                    },
+                    g0,
+                    on,
                 )
             };
             g0 += done;

@@ -3,37 +3,25 @@
 //! Why: on a settled sphere bed ~60 % of the listed pairs touch, in no order a branch
 //! predictor can learn, and each touching pair is one long dependent chain (√ of the distance,
 //! the division for the normal, the spring's turn, the Coulomb cap). One pair at a time, the
-//! scalar kernel spent most of its cycles on mispredicted branches and on waiting for that
-//! chain (perf on the settled-bed bench: the instructions after the distance's `sqrtsd` and
-//! the normal's `divsd` held ~20 % of the pair pass's samples). Four independent pairs in the
-//! lanes of one register have no branches (masks instead) and overlap their chains.
+//! scalar kernel waited for that chain (perf on the settled-bed bench: the instructions after
+//! the distance's `sqrtsd` and the normal's `divsd` held ~20 % of the pair pass's samples; this
+//! VM has no counters to count the mispredicted branches as well). Four independent pairs in
+//! the lanes of one register have no branches (masks instead) and overlap their chains.
 //!
 //! Every lane does the operations of the scalar kernel ([`super::pairs::contact_geometry`],
 //! [`super::pairs::pair_force`], [`crate::dem::law::tangential_force`]) in the same order,
 //! with the same association (nalgebra's `dot` is `(x·x + y·y) + z·z`, its cross product
 //! `a.y·b.z − a.z·b.y`, …), correctly rounded `sqrt` and `div`, and no fused multiply-add: the
-//! result is bit-identical to the scalar path (tests/it/dem_sim.rs compares whole pours), so
+//! result is bit-identical to the scalar path (the tests below, and tests/it/dem_physics.rs on a
+//! whole pile), so
 //! the kernel is a speed choice only. It covers the case every study sphere scene runs: every
 //! body one sphere, tangential springs and rotation on, sleeping off.
 
 use super::Kin;
-use super::pairs::PairOut;
+use super::pairs::{PairOut, PhysicalContact};
 use crate::dem::Vec3;
 use crate::dem::law::LawCoefficients;
 use crate::dem::neighbor::CapsuleWorld;
-
-/// What one lane reports for a touching pair (the rest of a physical contact is in its slot).
-#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct LaneContact {
-    pub distance: f64,
-    pub normal: Vec3,
-    pub point: Vec3,
-    /// Overlap / smaller diameter.
-    pub ratio: f64,
-    /// Energy in the pair's springs, J.
-    pub elastic: f64,
-}
 
 /// True when this CPU runs the four-lane kernel.
 pub(crate) fn available() -> bool {
@@ -59,9 +47,10 @@ pub(crate) fn fits(pc4: &[(u32, u32)], caps: &[CapsuleWorld], kin: &[Kin]) -> bo
 
 /// Evaluates sphere pairs (tangential springs and rotation on) four at a time from the start
 /// of `pc`, for as long as a whole group of four passes [`fits`]: writes their slots and
-/// springs as the scalar kernel does and calls `on(l, contact, force)` for each touching pair
-/// l, in list order. Returns how many pairs it did (a multiple of 4; 0 when the first group
-/// does not fit or fewer than 4 are left).
+/// springs as the scalar kernel does and reports each touching pair to `on`, in list order, as
+/// [`super::pairs::eval_pairs`] does (`first`: the list index of `pc[0]` in the caller's run).
+/// Returns how many pairs it did (a multiple of 4; 0 when the first group does not fit or
+/// fewer than 4 are left).
 ///
 /// # Safety
 /// Only on a CPU with AVX ([`available`]).
@@ -76,8 +65,10 @@ pub(crate) unsafe fn sphere_pairs_x4(
     kin: &[Kin],
     coef: &LawCoefficients,
     dt: f64,
-    on: &mut impl FnMut(usize, &LaneContact, Vec3),
+    first: usize,
+    on: &mut impl FnMut(PhysicalContact),
 ) -> usize {
+    use crate::dem::segment::SegmentContact;
     use std::arch::x86_64::*;
     let add = |a, b| _mm256_add_pd(a, b);
     let sub = |a, b| _mm256_sub_pd(a, b);
@@ -122,19 +113,17 @@ pub(crate) unsafe fn sphere_pairs_x4(
                 _mm256_set_pd(f(3), f(2), f(1), f(0))
             }};
         }
+        // The x, y, z registers of a vector field of the four pairs.
+        macro_rules! lanes3 {
+            (|$l:ident| $e:expr) => {
+                [lanes!(|$l| $e.x), lanes!(|$l| $e.y), lanes!(|$l| $e.z)]
+            };
+        }
         let rad_i = lanes!(|l| ci[l].radius);
         let rad_j = lanes!(|l| cj[l].radius);
         let reach = add(rad_i, rad_j);
-        let ai = [
-            lanes!(|l| ci[l].a.x),
-            lanes!(|l| ci[l].a.y),
-            lanes!(|l| ci[l].a.z),
-        ];
-        let aj = [
-            lanes!(|l| cj[l].a.x),
-            lanes!(|l| cj[l].a.y),
-            lanes!(|l| cj[l].a.z),
-        ];
+        let ai = lanes3!(|l| ci[l].a);
+        let aj = lanes3!(|l| cj[l].a);
         let d = [sub(aj[0], ai[0]), sub(aj[1], ai[1]), sub(aj[2], ai[2])];
         // norm_squared is 0 + dot, the same bits for a sum of squares.
         let d2 = dot(d, d);
@@ -165,36 +154,22 @@ pub(crate) unsafe fn sphere_pairs_x4(
             mul(add(ai[2], aj[2]), half),
         ];
         let delta = sub(reach, dist);
+        let xi = lanes3!(|l| ki[l].x);
         let ri = [
-            sub(point[0], lanes!(|l| ki[l].x.x)),
-            sub(point[1], lanes!(|l| ki[l].x.y)),
-            sub(point[2], lanes!(|l| ki[l].x.z)),
+            sub(point[0], xi[0]),
+            sub(point[1], xi[1]),
+            sub(point[2], xi[2]),
         ];
+        let xj = lanes3!(|l| kj[l].x);
         let rj = [
-            sub(point[0], lanes!(|l| kj[l].x.x)),
-            sub(point[1], lanes!(|l| kj[l].x.y)),
-            sub(point[2], lanes!(|l| kj[l].x.z)),
+            sub(point[0], xj[0]),
+            sub(point[1], xj[1]),
+            sub(point[2], xj[2]),
         ];
-        let vi = [
-            lanes!(|l| ki[l].v.x),
-            lanes!(|l| ki[l].v.y),
-            lanes!(|l| ki[l].v.z),
-        ];
-        let vj = [
-            lanes!(|l| kj[l].v.x),
-            lanes!(|l| kj[l].v.y),
-            lanes!(|l| kj[l].v.z),
-        ];
-        let wi = [
-            lanes!(|l| ki[l].w.x),
-            lanes!(|l| ki[l].w.y),
-            lanes!(|l| ki[l].w.z),
-        ];
-        let wj = [
-            lanes!(|l| kj[l].w.x),
-            lanes!(|l| kj[l].w.y),
-            lanes!(|l| kj[l].w.z),
-        ];
+        let vi = lanes3!(|l| ki[l].v);
+        let vj = lanes3!(|l| kj[l].v);
+        let wi = lanes3!(|l| ki[l].w);
+        let wj = lanes3!(|l| kj[l].w);
         // vrel = (vj + wj × rj) − (vi + wi × ri)
         let wrj = cross(wj, rj);
         let wri = cross(wi, ri);
@@ -228,11 +203,7 @@ pub(crate) unsafe fn sphere_pairs_x4(
         ];
         let cap = mul(splat(coef.mu * coef.kn_half), delta);
         let ct_sqm = mul(splat(coef.ct), sqm);
-        let h0 = [
-            lanes!(|l| hc4[l].x),
-            lanes!(|l| hc4[l].y),
-            lanes!(|l| hc4[l].z),
-        ];
+        let h0 = lanes3!(|l| hc4[l]);
         let hn = dot(h0, n);
         // Turned into the tangent plane (keeping its length) where h·n != 0 (NaN included).
         let turn = _mm256_cmp_pd::<_CMP_NEQ_UQ>(hn, zero);
@@ -297,14 +268,18 @@ pub(crate) unsafe fn sphere_pairs_x4(
             };
             hc4[l] = Vec3::new(ho[0][l], ho[1][l], ho[2][l]);
             if mask & (1 << l) != 0 {
-                let r = LaneContact {
-                    distance: dist_o[l],
-                    normal: Vec3::new(no[0][l], no[1][l], no[2][l]),
-                    point: Vec3::new(po[0][l], po[1][l], po[2][l]),
+                on(PhysicalContact {
+                    pair: first + done + l,
+                    geometry: SegmentContact {
+                        distance: dist_o[l],
+                        normal: Vec3::new(no[0][l], no[1][l], no[2][l]),
+                        point: Vec3::new(po[0][l], po[1][l], po[2][l]),
+                        parallel: false,
+                    },
                     ratio: ratio_o[l],
                     elastic: el_o[l],
-                };
-                on(done + l, &r, force);
+                    force,
+                });
             }
         }
         done += 4;
@@ -326,6 +301,7 @@ mod tests {
         hist: &[Vec3],
         law: &ContactLaw,
     ) -> [(Vec<u64>, usize); 2] {
+        // Each result: every bit pattern, and how many of them the reported contacts gave.
         let coef = LawCoefficients::new(law);
         let dt = 1e-5;
         [false, true].map(|lanes| {
@@ -359,7 +335,7 @@ mod tests {
                 lanes,
                 &mut on,
             );
-            let n_contacts = seen.len();
+            let contact_values = seen.len();
             for o in &oc {
                 for v in o.f.iter().chain(o.ti.iter()).chain(o.tj.iter()) {
                     seen.push(v.to_bits());
@@ -368,7 +344,7 @@ mod tests {
             for h in &hc {
                 seen.extend(h.iter().map(|v| v.to_bits()));
             }
-            (seen, n_contacts)
+            (seen, contact_values)
         })
     }
 
@@ -379,8 +355,8 @@ mod tests {
             return;
         }
         // Pairs of spheres in every case the kernel masks: apart, touching, coincident
-        // centres (normal +z), a spring to turn, one along the normal (turned to zero), one
-        // that slides past the Coulomb cap, masses and radii that change from group to group.
+        // centres (normal +z), a spring to turn, one along the normal (little left after the
+        // turn), one that slides past the Coulomb cap, masses and radii that change from group to group.
         let mut state = 7u64;
         let mut rnd = || {
             state = state
@@ -443,7 +419,10 @@ mod tests {
             .collect();
         for law in [ContactLaw::SPEC_POUR, ContactLaw::SPEC_COMPRESS] {
             let [(scalar, ns), (lanes, nl)] = run_both(&pc, &caps, &kin, &hist, &law);
-            assert!(ns > 40, "the case must have touching pairs: {ns} values");
+            assert!(
+                ns > 40,
+                "the case must have touching pairs: {ns} contact values"
+            );
             assert_eq!(ns, nl, "the kernels report different contacts");
             assert!(
                 scalar == lanes,
