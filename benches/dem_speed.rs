@@ -66,6 +66,7 @@ fn settled_bed(t: BodyTemplate, n: usize, radius: f64, settle_s: f64) -> Sim {
         // LIGGGHTS's sphere deck: `neighbor 0.002 bin`.
         skin_m: 2e-3,
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
+        merge_contacts: true,
     };
     let mut sim = Sim::new(p, vec![t], walls(radius)).unwrap();
     // As a scene's pour and settle run (only a piston's hold reads the unbalanced force).

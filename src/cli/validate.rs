@@ -135,6 +135,16 @@ pub struct ValidateArgs {
     /// 0.05 dp deep) or a whole number from 2
     #[arg(long = "lammps-spheres", value_name = "K", default_value = "auto")]
     pub lammps_spheres: String,
+    /// Run aggfab's DEM on the bodies a LAMMPS deck would have: K glued spheres per capsule
+    /// (auto or a whole number from 2), at the deck's step; the porosity is of the capsule
+    /// bodies in their final poses. A diagnostic, to tell the body model from the engine
+    /// (with `[contact] merge = false` in the profile, as LAMMPS has it); docs/lammps.md
+    #[arg(
+        long = "glued-spheres",
+        value_name = "K",
+        conflicts_with_all = ["from_lammps", "lammps_deck"]
+    )]
+    pub glued_spheres: Option<String>,
     /// Analyse and judge a finished LAMMPS run of a deck written with --lammps-deck: DIR is the
     /// deck directory after `mpirun -np N lmp -in in.aggfab` (the body and scene come from it)
     #[arg(
@@ -193,6 +203,9 @@ struct Summary<'a> {
     fidelity: &'static str,
     /// Which DEM made the packing: aggfab, or lammps (read back with --from-lammps).
     engine: &'static str,
+    /// The packing's warnings (an overlap above SPEC's limit, a bed too low to trim, a
+    /// diagnostic run of stand-in bodies).
+    warnings: &'a [String],
     #[serde(skip_serializing_if = "Option::is_none")]
     lammps: Option<&'a aggfab::dem_bridge::lammps::ImportReport>,
     outputs: Vec<String>,
@@ -339,11 +352,13 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         seed: args.seed,
         design_load_kpa: args.design_load_kpa,
         // A LAMMPS deck replays the scene without a design-load piston: linear unless asked.
-        load_model: args.load_model.unwrap_or(if args.lammps_deck.is_some() {
-            LoadModel::Linear
-        } else {
-            LoadModel::default_for(args.fidelity)
-        }),
+        load_model: args.load_model.unwrap_or(
+            if args.lammps_deck.is_some() || args.glued_spheres.is_some() {
+                LoadModel::Linear
+            } else {
+                LoadModel::default_for(args.fidelity)
+            },
+        ),
         strength,
         powder_bed: args.powder_bed,
         resolution: Resolution::Standard,
@@ -357,7 +372,18 @@ pub fn run(args: ValidateArgs) -> Result<()> {
     let show = !args.json && std::io::stderr().is_terminal();
     let bar = super::progress::DemBar::new(show);
     let mut progress = bar.callback();
-    let v = validate(&req, if show { Some(&mut progress) } else { None })?;
+    let v = match &args.glued_spheres {
+        Some(k) => {
+            let spheres: aggfab::dem_bridge::lammps::SpheresPerCapsule = k.parse()?;
+            let (v, _k) = aggfab::dem_bridge::lammps::validate_glued(
+                &req,
+                spheres,
+                if show { Some(&mut progress) } else { None },
+            )?;
+            v
+        }
+        None => validate(&req, if show { Some(&mut progress) } else { None })?,
+    };
     bar.finish();
     report(&args, &v, None)
 }
@@ -415,7 +441,12 @@ fn report(
         sintered_surface_rel_error: v.sintered.as_ref().map(|s| s.surface_rel_error),
         scene: v.packing.scene.kind().name(),
         fidelity: v.preset.fidelity.name(),
-        engine: if lammps.is_some() { "lammps" } else { "aggfab" },
+        engine: match (lammps.is_some(), args.glued_spheres.is_some()) {
+            (true, _) => "lammps",
+            (false, true) => "aggfab, glued spheres",
+            (false, false) => "aggfab",
+        },
+        warnings: &v.packing.stats.warnings,
         lammps,
         outputs,
     };
@@ -488,6 +519,9 @@ fn report(
     }
     for o in &summary.outputs {
         outln!("  wrote       {o}");
+    }
+    for w in summary.warnings {
+        eprintln!("warning: {w}");
     }
     Ok(())
 }

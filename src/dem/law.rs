@@ -190,9 +190,14 @@ pub(crate) struct LawCoefficients {
     pub ct: f64,
     pub mu: f64,
     pub mu_wall: f64,
+    /// Capsule contacts of one body pair (one body and one wall) are merged into physical
+    /// contacts ([`crate::dem::sim::merge`]); false: every capsule contact is its own, with its
+    /// own spring, as engines of glued spheres have them ([`crate::dem::SimParams`]).
+    pub merge: bool,
 }
 
 impl LawCoefficients {
+    /// The coefficients of `law`, with contact merging on.
     pub fn new(law: &ContactLaw) -> Self {
         LawCoefficients {
             kn_half: law.kn_n_per_m / 2.0,
@@ -201,6 +206,7 @@ impl LawCoefficients {
             ct: law.eta_t * (2.0 * law.kt_n_per_m).sqrt(),
             mu: law.mu,
             mu_wall: law.mu_wall,
+            merge: true,
         }
     }
 }

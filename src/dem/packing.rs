@@ -260,6 +260,39 @@ impl Packing {
         }
     }
 
+    /// The same packing with every body drawn as its template in `templates` (same index) at
+    /// its final pose and scale: world capsules, volume, mass and the porosities recomputed
+    /// (bed height, contacts and run figures kept). For a run of stand-in bodies (glued
+    /// spheres in the capsule union's body frame, with the union's mass properties) whose
+    /// porosity must be that of the true bodies, as the LAMMPS importer rebuilds them.
+    pub fn redrawn(mut self, templates: Vec<BodyTemplate>) -> Packing {
+        for b in &mut self.bodies {
+            let t = &templates[b.template as usize];
+            let r = b.orientation.matrix();
+            let s = b.scale;
+            b.capsules = t
+                .capsules
+                .iter()
+                .map(|c| WorldCapsule {
+                    a_m: b.position_m + r * (c.a_m * s),
+                    b_m: b.position_m + r * (c.b_m * s),
+                    radius_m: c.radius_m * s,
+                })
+                .collect();
+            b.volume_m3 = t.volume_m3 * s.powi(3);
+            b.mass_kg = t.mass_kg * s.powi(3);
+        }
+        let radius = self.container.radius_m;
+        let trim = self.scene.output.core_trim_mm * 1e-3;
+        let top = self.stats.bed_height_m;
+        self.stats.porosity = porosity_between(&templates, &self.bodies, radius, 0.0, top);
+        let trimmed = porosity_between(&templates, &self.bodies, radius, trim, top - trim);
+        self.stats.porosity_trimmed = if trimmed.is_finite() { trimmed } else { 0.0 };
+        self.stats.capsules = self.bodies.iter().map(|b| b.capsules.len()).sum();
+        self.templates = templates;
+        self
+    }
+
     /// Bodies of a simulation, with their world capsules.
     pub fn body_records(sim: &Sim) -> Vec<BodyRecord> {
         (0..sim.n_bodies())

@@ -329,8 +329,12 @@ pub(crate) fn body_wall_contacts(
             radius: caps[*slot].radius,
         }));
     s.winner_of.clear();
-    s.winner_of.resize(s.cands.len(), 0);
-    resolve(&s.cands, &mut s.winner_of, &mut s.merge);
+    if coef.merge {
+        s.winner_of.resize(s.cands.len(), 0);
+        resolve(&s.cands, &mut s.winner_of, &mut s.merge);
+    } else {
+        s.winner_of.extend(0..s.cands.len());
+    }
     for wi in 0..s.hits.len() {
         if s.winner_of[wi] != wi {
             continue;

@@ -105,3 +105,35 @@ pub fn validate_from_lammps(
         imported.report,
     ))
 }
+
+/// [`super::validate::validate`] with aggfab's DEM running the deck's bodies: each body is its
+/// glued spheres ([`glued::glued_body_template`], `spheres` per capsule, the union's mass
+/// properties) at the deck's step ([`deck::glued_time_step_s`]); the packing is then redrawn
+/// as the capsule bodies in their final poses, as [`import`] rebuilds a LAMMPS run, and
+/// judged as usual. With the profile's `[contact] merge = false` every sphere contact has its
+/// own spring, as in LAMMPS: what is left between this and the LAMMPS run is the engine
+/// (integrator, rigid-body update, insertion replay); between this and the capsule run, the
+/// body model (docs/lammps.md, "Where the porosity bias comes from"). Returns k as well.
+pub fn validate_glued(
+    req: &super::validate::ValidateRequest,
+    spheres: SpheresPerCapsule,
+    progress: Option<&mut (dyn FnMut(&crate::dem::scene::Progress) + Send)>,
+) -> Result<(Validation, usize)> {
+    let mut p = super::validate::prepare(req)?;
+    let capsule_body = p.template.clone();
+    let k = spheres.for_template(&capsule_body);
+    let ts = crate::dem::scene::time_step(&p.cfg, &BodySpec::single(capsule_body.clone(), 1))?;
+    p.cfg.time.dt_s = Some(deck::glued_time_step_s(&p.cfg, &ts, k));
+    p.template = glued::glued_body_template(&capsule_body, k)?;
+    let mut packed = super::validate::pack_prepared(req, p, progress)?;
+    packed.packing = packed.packing.redrawn(vec![capsule_body]);
+    packed.packing.stats.warnings.push(format!(
+        "a diagnostic run: the bodies were {k} glued spheres per capsule (the LAMMPS deck's bodies){}; the porosity is of the capsule bodies in their final poses, but the contacts, k and the verdict are those of the sphere contacts: judge a design on a run without --glued-spheres",
+        if packed.packing.scene.contact.merge {
+            ", their sphere contacts merged"
+        } else {
+            ", every sphere contact its own spring ([contact] merge = false)"
+        }
+    ));
+    Ok((super::validate::judge_packed(req, packed)?, k))
+}

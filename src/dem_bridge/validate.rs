@@ -185,6 +185,11 @@ pub fn validate(
     progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
 ) -> Result<Validation> {
     let p = pack(req, progress)?;
+    judge_packed(req, p)
+}
+
+/// The analysis and verdict half of [`validate`], on a packing made for `req`.
+pub fn judge_packed(req: &ValidateRequest, p: Packed) -> Result<Validation> {
     let analysis = analyse(&p.packing, p.sphericity);
     let (verdict, detail) = judge(
         &p.packing,
@@ -335,6 +340,16 @@ pub fn pack(
     req: &ValidateRequest,
     progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
 ) -> Result<Packed> {
+    pack_prepared(req, prepare(req)?, progress)
+}
+
+/// Runs a prepared scene of `req` (for [`pack`], and for stand-in bodies:
+/// [`super::lammps::validate_glued`]).
+pub fn pack_prepared(
+    req: &ValidateRequest,
+    prepared: PreparedScene,
+    progress: Option<&mut (dyn FnMut(&Progress) + Send)>,
+) -> Result<Packed> {
     let PreparedScene {
         body_name: name,
         sintered,
@@ -343,7 +358,7 @@ pub fn pack(
         cfg,
         count,
         preset,
-    } = prepare(req)?;
+    } = prepared;
     let opts = RunOptions {
         threads: req.threads,
         seed: req.seed,

@@ -541,3 +541,65 @@ fn a_standard_compression_deck_is_written_with_the_linear_load_model() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("[load]") && err.contains("fix:"), "{err}");
 }
+
+#[test]
+fn a_glued_sphere_run_is_aggfabs_engine_on_the_decks_bodies_judged_as_capsules() {
+    // `validate --glued-spheres 4` on 30 study tetrapods (pour-small.toml, fast): the DEM runs
+    // the deck's bodies (13 point capsules each, k = 4) with every sphere contact its own
+    // spring, at the deck's step, and the packing comes back as the capsule bodies.
+    let dir = temp_dir("glued");
+    let profile = dir.join("unmerged.toml");
+    let base = std::fs::read_to_string(fixture("pour-small.toml")).unwrap();
+    std::fs::write(&profile, format!("{base}\n[contact]\nmerge = false\n")).unwrap();
+    let mut req = request(tetrapod(), 30, "pour-small.toml", 2);
+    req.profile = Some(profile);
+    let p = prepare(&req).unwrap();
+    let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(4), 2).unwrap();
+    let (v, k) = lammps::validate_glued(&req, SpheresPerCapsule::Fixed(4), None).unwrap();
+    assert_eq!(k, 4);
+    let pk = &v.packing;
+    // The deck's step (the same rule, not a copy of its number).
+    assert_eq!(pk.stats.dt_s, deck.plan.dt_s);
+    assert!(!pk.scene.contact.merge);
+    // Redrawn as capsules: the template is the union, 4 capsules per body, its volume.
+    assert_eq!(pk.templates.len(), 1);
+    assert_eq!(pk.templates[0].capsules.len(), 4);
+    assert!(pk.bodies.iter().all(|b| b.capsules.len() == 4));
+    assert!((pk.bodies[0].volume_m3 / p.template.volume_m3 - 1.0).abs() < 1e-12);
+    // The glued spheres sit in the union's body frame: every cap centre carries a sphere, so
+    // the redrawn bodies reach exactly as high as the spheres did.
+    let glued = lammps::glued::glued_body_template(&p.template, 4).unwrap();
+    for b in &pk.bodies {
+        let rm = b.orientation.matrix();
+        let top_spheres = glued
+            .capsules
+            .iter()
+            .map(|c| (b.position_m + rm * c.a_m).z + c.radius_m)
+            .fold(f64::MIN, f64::max);
+        let top_caps = b
+            .capsules
+            .iter()
+            .map(|c| c.a_m.z.max(c.b_m.z) + c.radius_m)
+            .fold(f64::MIN, f64::max);
+        assert!(
+            (top_spheres - top_caps).abs() < 1e-12,
+            "{top_spheres} vs {top_caps}"
+        );
+    }
+    // A settled bed of tetrapods: as loose as the capsule beds of this scene (0.78-0.84 at
+    // 60-120 bodies, docs/lammps.md), and said loudly to be a diagnostic.
+    assert!(pk.stats.settled, "{}", pk.stats.stop_reason);
+    assert!(
+        (0.6..0.95).contains(&v.analysis.porosity),
+        "{}",
+        v.analysis.porosity
+    );
+    assert!(
+        pk.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains("glued spheres") && w.contains("merge = false")),
+        "{:?}",
+        pk.stats.warnings
+    );
+}

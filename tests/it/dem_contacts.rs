@@ -20,6 +20,7 @@ fn params(law: ContactLaw, dt: f64, g: f64) -> SimParams {
         integrator: Integrator::Verlet,
         skin_m: 1e-3,
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
+        merge_contacts: true,
     }
 }
 
@@ -102,8 +103,23 @@ fn tetrahedron_on_a_vertex_is_one_contact_carrying_its_weight() {
 /// The contacts of two bodies of template `t`, body 1 at `x1` with orientation `q1`, body 0
 /// at the origin with `q0` (no gravity, nothing moves).
 fn pair_records(t: &BodyTemplate, q0: Quat, x1: Vec3, q1: Quat) -> Vec<aggfab::dem::ContactRecord> {
+    pair_records_merged(t, q0, x1, q1, true)
+}
+
+/// [`pair_records`] with contact merging on or off (`SimParams::merge_contacts`).
+fn pair_records_merged(
+    t: &BodyTemplate,
+    q0: Quat,
+    x1: Vec3,
+    q1: Quat,
+    merge: bool,
+) -> Vec<aggfab::dem::ContactRecord> {
     let law = ContactLaw::SPEC_COMPRESS;
-    let mut sim = Sim::new(params(law, 1e-7, 0.0), vec![t.clone()], vec![]).unwrap();
+    let p = SimParams {
+        merge_contacts: merge,
+        ..params(law, 1e-7, 0.0)
+    };
+    let mut sim = Sim::new(p, vec![t.clone()], vec![]).unwrap();
     sim.add_body(0, 1.0, Vec3::zeros(), q0, Vec3::zeros(), Vec3::zeros())
         .unwrap();
     sim.add_body(0, 1.0, x1, q1, Vec3::zeros(), Vec3::zeros())
@@ -215,4 +231,71 @@ fn near_spheres_of_short_capsules_touch_once_and_arms_in_a_crotch_twice() {
     assert_eq!(c.len(), 2, "{c:?}");
     let angle = c[0].normal.dot(&c[1].normal).acos().to_degrees();
     assert!((angle - 70.53).abs() < 1.0, "normals {angle}° apart");
+}
+
+#[test]
+fn with_merging_off_every_capsule_contact_is_a_spring_of_its_own() {
+    // `[contact] merge = false`, for comparing with glued-sphere engines (docs/lammps.md): the
+    // vertex-to-vertex touch above is then its 3 × 3 capsule pairs, each a spring kn/2·δ of its
+    // own (nine times the merged contact's force in all), and the tetrahedron balanced on a
+    // vertex stands on its three capsules' caps, m·g/3 each by symmetry.
+    let t = template(ShapeKind::Tetrahedron, 20.0 / 3.0 + 1.0, 3.0);
+    let v = joints(&t, 3)[0];
+    let r = t.capsules[0].radius_m;
+    let delta = 0.02 * 2.0 * r;
+    let q0 = turn(v.normalize(), Vec3::x());
+    let q1 = turn(v.normalize(), -Vec3::x());
+    let x1 = Vec3::new(2.0 * v.norm() + 2.0 * r - delta, 0.0, 0.0);
+    let merged = pair_records_merged(&t, q0, x1, q1, true);
+    let apart = pair_records_merged(&t, q0, x1, q1, false);
+    assert_eq!(merged.len(), 1, "{merged:?}");
+    assert_eq!(apart.len(), 9, "{apart:?}");
+    let kn_half = 0.5 * ContactLaw::SPEC_COMPRESS.kn_n_per_m;
+    for c in &apart {
+        assert!(
+            (c.fn_n / (kn_half * c.overlap_m) - 1.0).abs() < 1e-12,
+            "{c:?}"
+        );
+    }
+    // (The nine springs push the bodies apart 9× as fast during the one 0.1 µs step: ~1e-5.)
+    let sum: f64 = apart.iter().map(|c| c.fn_n).sum();
+    assert!(
+        (sum / (9.0 * merged[0].fn_n) - 1.0).abs() < 1e-4,
+        "nine springs {sum} N against 9 × the merged {} N",
+        merged[0].fn_n
+    );
+
+    let q = turn(v.normalize(), -Vec3::z());
+    let law = ContactLaw {
+        eta_n: 0.9,
+        ..ContactLaw::SPEC_POUR
+    };
+    let dt = law.tcol_s(t.mass_kg) / 40.0;
+    let mg = t.mass_kg * 9.81;
+    let floor = Wall::Plane {
+        point_m: Vec3::zeros(),
+        normal: Vec3::z(),
+        velocity_m_per_s: Vec3::zeros(),
+    };
+    let p = SimParams {
+        merge_contacts: false,
+        ..params(law, dt, 9.81)
+    };
+    let mut sim = Sim::new(p, vec![t.clone()], vec![floor]).unwrap();
+    let x = Vec3::new(0.0, 0.0, v.norm() + r + 1e-5);
+    sim.add_body(0, 1.0, x, q, Vec3::zeros(), Vec3::zeros())
+        .unwrap();
+    while sim.time_s() < 0.3 {
+        sim.step().unwrap();
+    }
+    let walls: Vec<_> = sim
+        .contacts()
+        .into_iter()
+        .filter(|c| c.wall.is_some())
+        .collect();
+    assert_eq!(walls.len(), 3, "three capsule contacts: {walls:?}");
+    for c in &walls {
+        let fz = c.fn_n * c.normal.z;
+        assert!((fz / (mg / 3.0) - 1.0).abs() < 1e-6, "{fz} N against m·g/3");
+    }
 }

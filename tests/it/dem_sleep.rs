@@ -37,6 +37,7 @@ fn params(dt: f64, skin: f64) -> SimParams {
         integrator: Integrator::Verlet,
         skin_m: skin,
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
+        merge_contacts: true,
     }
 }
 

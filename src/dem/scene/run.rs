@@ -191,6 +191,7 @@ impl SceneRun {
             integrator: cfg.time.integrator,
             skin_m: cfg.time.skin_per_dp * dp_min,
             blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
+            merge_contacts: cfg.contact.merge,
         };
         let walls = vec![
             Wall::Plane {

@@ -54,6 +54,23 @@ pub struct SimParams {
     /// A contact overlapping more than this fraction of the smaller capsule diameter is a
     /// blow-up (the run stops with an error).
     pub blowup_overlap_fraction: f64,
+    /// Merge the capsule contacts of a body pair (a body and a wall) into physical contacts
+    /// ([`merge`], issue 12: the model). False gives every capsule contact its own spring, as
+    /// LAMMPS's glued spheres have: only to compare with such engines (`[contact] merge`).
+    #[serde(default = "merge_on")]
+    pub merge_contacts: bool,
+}
+
+fn merge_on() -> bool {
+    true
+}
+
+/// The kernels' coefficients of `p`'s law and merge rule.
+fn coefficients(p: &SimParams) -> LawCoefficients {
+    LawCoefficients {
+        merge: p.merge_contacts,
+        ..LawCoefficients::new(&p.law)
+    }
 }
 
 /// Principal moments equal to this relative tolerance make a spherical top.
@@ -246,7 +263,7 @@ impl Sim {
             wall_tangential_history: law.mu_wall > 0.0 && law.kt_n_per_m > 0.0 && !walls.is_empty(),
         };
         Ok(Sim {
-            coef: LawCoefficients::new(&law),
+            coef: coefficients(&params),
             params,
             templates,
             walls,
@@ -449,7 +466,7 @@ impl Sim {
         }
         self.params.law.kn_n_per_m = kn_n_per_m;
         self.params.law.kt_n_per_m = kt_n_per_m;
-        self.coef = LawCoefficients::new(&self.params.law);
+        self.coef = coefficients(&self.params);
     }
 
     /// Adds a body; `v`, `w` are at the current time. Returns its index. Non-finite inputs or a

@@ -421,8 +421,12 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         return;
     }
     s.winner_of.clear();
-    s.winner_of.resize(s.cands.len(), 0);
-    resolve(&s.cands, &mut s.winner_of, &mut s.merge);
+    if coef.merge {
+        s.winner_of.resize(s.cands.len(), 0);
+        resolve(&s.cands, &mut s.winner_of, &mut s.merge);
+    } else {
+        s.winner_of.extend(0..s.cands.len());
+    }
     for w in 0..s.cands.len() {
         if s.winner_of[w] != w {
             continue;

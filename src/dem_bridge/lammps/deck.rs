@@ -209,6 +209,15 @@ pub struct DeckRequest {
     pub seed: u64,
 }
 
+/// The step of glued bodies of up to `k_max` spheres per capsule: the scene's step `ts`, cut to
+/// keep a line contact of `k_max` springs in parallel within the integrator's stability limit
+/// (see [`build_deck`]).
+pub fn glued_time_step_s(cfg: &SceneConfig, ts: &crate::dem::scene::TimeStep, k_max: usize) -> f64 {
+    let dt_line =
+        ts.tcol_s * (2.0 / k_max.max(2) as f64).sqrt() * cfg.time.integrator.stable_tcol_fraction();
+    ts.dt_s.min(dt_line)
+}
+
 /// Builds the deck of `cfg` with `spec`'s bodies.
 pub fn build_deck(cfg: &SceneConfig, spec: &BodySpec, req: &DeckRequest) -> Result<Deck> {
     let glued: Vec<GluedTemplate> = spec
@@ -228,9 +237,7 @@ pub fn build_deck(cfg: &SceneConfig, spec: &BodySpec, req: &DeckRequest) -> Resu
         .map(|g| g.spheres_per_capsule)
         .max()
         .unwrap_or(2);
-    let dt_line =
-        ts.tcol_s * (2.0 / k_max.max(2) as f64).sqrt() * cfg.time.integrator.stable_tcol_fraction();
-    let dt = ts.dt_s.min(dt_line);
+    let dt = glued_time_step_s(cfg, &ts, k_max);
     let plan = plan_scene(cfg, spec, req.seed, Some(dt))?;
     let poly = cfg.particles.polydispersity;
     let wsum: f64 = spec.weights.iter().sum();

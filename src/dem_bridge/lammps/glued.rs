@@ -21,7 +21,7 @@
 //! density (mass exact). [`GluedTemplate::fit`] records which level was reached and the
 //! inertia error left, which is what `rigid/small` will integrate with.
 
-use crate::dem::{BodyTemplate, Vec3};
+use crate::dem::{BodyCapsule, BodyTemplate, Vec3};
 use crate::error::{Error, Result};
 use crate::geometry::{self, Capsule, Resolution};
 use nalgebra::{DMatrix, DVector};
@@ -164,6 +164,32 @@ fn constrained_masses(a: &DMatrix<f64>, rhs: &DVector<f64>, m0: &DVector<f64>) -
         .solve(&resid, 1e-10 * smax.max(1e-300))
         .unwrap_or_else(|_| DVector::zeros(m0.len()));
     m0 + dm
+}
+
+/// Template `t` as aggfab bodies of glued spheres: `k` zero-length capsules per capsule
+/// ([`sphere_layout`]) in `t`'s body frame, with the union's mass, inertia and volume (what
+/// the deck's fitted sphere masses carry to `rigid/small`). Run by aggfab's own DEM, it has
+/// LAMMPS's contact geometry with aggfab's engine: `aggfab validate --glued-spheres`
+/// (docs/lammps.md, "Where the porosity bias comes from").
+pub fn glued_body_template(t: &BodyTemplate, k: usize) -> Result<BodyTemplate> {
+    let caps: Vec<(Vec3, Vec3, f64)> = t
+        .capsules
+        .iter()
+        .map(|c| (c.a_m, c.b_m, c.radius_m))
+        .collect();
+    let capsules = sphere_layout(&caps, k)?
+        .into_iter()
+        .map(|(c, r)| BodyCapsule {
+            a_m: c,
+            b_m: c,
+            radius_m: r,
+        })
+        .collect();
+    Ok(BodyTemplate {
+        name: format!("{} (glued spheres, k = {k})", t.name),
+        capsules,
+        ..t.clone()
+    })
 }
 
 impl GluedTemplate {

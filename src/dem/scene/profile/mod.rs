@@ -103,6 +103,12 @@ pub struct ContactSection {
     pub eta_t: f64,
     pub mu: f64,
     pub mu_wall: f64,
+    /// `merge` (default true): the capsule contacts of one body pair, or of a body and a
+    /// wall, are merged into physical contacts (issue 12, the model). `false` gives every
+    /// capsule contact its own spring, as LAMMPS's glued spheres have them: only for
+    /// comparing with such engines (docs/lammps.md); k and the coordination then count
+    /// capsule contacts.
+    pub merge: bool,
 }
 
 /// The cylinder's inner diameter: fixed, or in particle lengths (SPEC §4 compression: 10 L).

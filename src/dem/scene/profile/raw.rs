@@ -29,6 +29,12 @@ struct RawContact {
     eta_t: f64,
     mu: f64,
     mu_wall: f64,
+    #[serde(default = "yes")]
+    merge: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -87,6 +93,7 @@ impl From<SceneConfig> for RawSceneConfig {
                 eta_t: c.contact.eta_t,
                 mu: c.contact.mu,
                 mu_wall: c.contact.mu_wall,
+                merge: c.contact.merge,
             },
             container: RawContainer {
                 diameter_mm,
@@ -299,6 +306,7 @@ impl SceneConfig {
                 eta_t: r.contact.eta_t,
                 mu: r.contact.mu,
                 mu_wall: r.contact.mu_wall,
+                merge: r.contact.merge,
             },
             container: ContainerSection {
                 diameter,
