@@ -603,3 +603,24 @@ fn a_glued_sphere_run_is_aggfabs_engine_on_the_decks_bodies_judged_as_capsules()
         pk.stats.warnings
     );
 }
+
+#[test]
+fn a_pour_of_one_batch_defines_the_lift_count_it_prints() {
+    // A pour whose bodies all come in the first batch (9 or fewer) has no batch loop; its
+    // script printed `${lifts_total}` without defining it, and LAMMPS stopped with "Substitution
+    // for illegal variable lifts_total" (found with a 1-body deck, 2026-12-18).
+    let req = request(tetrapod(), 1, "pour-small.toml", 1);
+    let p = prepare(&req).unwrap();
+    let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(4), 1).unwrap();
+    let dir = temp_dir("one-batch");
+    write_deck(&dir, &deck, &[]).unwrap();
+    let script = std::fs::read_to_string(dir.join("in.aggfab")).unwrap();
+    let def = script
+        .find("variable        lifts_total equal 0")
+        .expect("lifts_total is defined");
+    let used = script
+        .find("${lifts_total}")
+        .expect("lifts_total is printed");
+    assert!(def < used, "defined at {def}, used at {used}");
+    assert!(!script.contains("batches/batch_"), "one batch only");
+}

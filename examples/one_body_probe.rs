@@ -1,0 +1,100 @@
+//! The trajectory of the first bodies of a validation's pour, every 10 steps, to compare
+//! aggfab's DEM with a LAMMPS run of the same deck step by step (docs/lammps.md, "Where the
+//! porosity bias comes from"): `cargo run --release --example one_body_probe -- COUNT K PROFILE
+//! SEED` prints `t x y z vx vy vz wx wy wz` of body 0 (SI, world frame), as the deck's
+//! `fix print` of `xcm`, `vcm` and `omega` of the group does. K = 0 runs the capsule body, K ≥ 2
+//! the deck's K glued spheres per capsule at the deck's step (merging as the profile says).
+//! The LAMMPS side: write the deck (`aggfab validate ... --count COUNT --lammps-deck d`) and add
+//! after its first `thermo_modify` line
+//!
+//! ```text
+//! variable xc equal xcm(clumps,x)    (likewise yc, zc; vxc, vyc, vzc with vcm(clumps,·);
+//!                                     wx, wy, wz with omega(clumps,·))
+//! fix traj all print 10 "$(time:%.9g) ${xc} ${yc} ${zc} ${vxc} ${vyc} ${vzc} ${wx} ${wy} ${wz}" file traj.txt screen no
+//! ```
+//!
+//! (with COUNT = 1 the group is the one body). Compare rows of the same step.
+use aggfab::dem::scene::{BodySpec, RunOptions, SceneRun, in_pool, time_step};
+use aggfab::dem::{Fidelity, SceneKind};
+use aggfab::dem_bridge::lammps::{deck::glued_time_step_s, glued::glued_body_template};
+use aggfab::dem_bridge::sintered::AnisotropicScale;
+use aggfab::dem_bridge::strength::StrengthModel;
+use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, prepare};
+use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
+use aggfab::geometry::{self, Resolution, ShapeKind, ShapeRequest};
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let count: usize = a[1].parse().unwrap();
+    let k: usize = a[2].parse().unwrap();
+    let seed: u64 = a[4].parse().unwrap();
+    let shape = geometry::resolve(
+        ShapeKind::Tetrapod,
+        &ShapeRequest {
+            ar: Some(4.5),
+            dp_mm: None,
+            volume_mm3: Some(733.0),
+            sphericity: None,
+            edge_mm: None,
+        },
+        None,
+        Resolution::Standard,
+    )
+    .unwrap();
+    let req = ValidateRequest {
+        body: BodySource::Shape {
+            shape,
+            scale: AnisotropicScale::identity(),
+        },
+        scene: SceneKind::Pour,
+        profile: Some(a[3].clone().into()),
+        count: Some(count),
+        fidelity: Fidelity::Fast,
+        threads: Some(1),
+        seed,
+        design_load_kpa: 700.0,
+        load_model: LoadModel::Linear,
+        strength: study_strength(),
+        powder_bed: false,
+        resolution: Resolution::Standard,
+        strength_options: StrengthOptions::of(StrengthModel::Fast),
+        checkpoint: None,
+        checkpoint_every_s: 60.0,
+    };
+    let mut p = prepare(&req).unwrap();
+    if k >= 2 {
+        let ts = time_step(&p.cfg, &BodySpec::single(p.template.clone(), 1)).unwrap();
+        p.cfg.time.dt_s = Some(glued_time_step_s(&p.cfg, &ts, k));
+        p.template = glued_body_template(&p.template, k).unwrap();
+    }
+    let spec = BodySpec::single(p.template.clone(), p.count);
+    in_pool(Some(1), |_| {
+        let mut run = SceneRun::new(&p.cfg, &spec, seed, Fidelity::Fast).unwrap();
+        loop {
+            if run.sim.n_bodies() > 0 {
+                let (x, v, w) = (
+                    run.sim.position(0),
+                    run.sim.velocity(0),
+                    run.sim.angular_velocity(0),
+                );
+                println!(
+                    "{:.9} {} {} {} {} {} {} {} {} {}",
+                    run.sim.time_s(),
+                    x.x,
+                    x.y,
+                    x.z,
+                    v.x,
+                    v.y,
+                    v.z,
+                    w.x,
+                    w.y,
+                    w.z
+                );
+            }
+            if run.run(&mut RunOptions::default(), Some(10)).unwrap() {
+                break;
+            }
+        }
+    })
+    .unwrap();
+}
