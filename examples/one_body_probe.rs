@@ -18,9 +18,7 @@ use aggfab::dem::scene::{BodySpec, RunOptions, SceneRun, in_pool, time_step};
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::lammps::{deck::glued_time_step_s, glued::glued_body_template};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
-use aggfab::dem_bridge::strength::StrengthModel;
-use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, prepare};
-use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
+use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, prepare};
 use aggfab::geometry::{self, Resolution, ShapeKind, ShapeRequest};
 
 fn main() {
@@ -42,24 +40,17 @@ fn main() {
     )
     .unwrap();
     let req = ValidateRequest {
-        body: BodySource::Shape {
-            shape,
-            scale: AnisotropicScale::identity(),
-        },
-        scene: SceneKind::Pour,
         profile: Some(a[3].clone().into()),
         count: Some(count),
-        fidelity: Fidelity::Fast,
         threads: Some(1),
         seed,
-        design_load_kpa: 700.0,
-        load_model: LoadModel::Linear,
-        strength: study_strength(),
-        powder_bed: false,
-        resolution: Resolution::Standard,
-        strength_options: StrengthOptions::of(StrengthModel::Fast),
-        checkpoint: None,
-        checkpoint_every_s: 60.0,
+        ..ValidateRequest::study(
+            BodySource::Shape {
+                shape,
+                scale: AnisotropicScale::identity(),
+            },
+            SceneKind::Pour,
+        )
     };
     let mut p = prepare(&req).unwrap();
     if k >= 2 {

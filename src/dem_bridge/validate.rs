@@ -138,6 +138,32 @@ pub struct ValidateRequest {
     pub checkpoint_every_s: f64,
 }
 
+impl ValidateRequest {
+    /// A request for `body` in `scene` at the study's settings: SPEC's scene (no profile), the
+    /// preset's count, `fast`, seed 1, all threads, the study material at 700 kPa with the
+    /// linear load model and the fast strength model, standard resolution, no checkpoint.
+    /// Callers change what they need (`ValidateRequest { count: Some(500), ..study(…) }`).
+    pub fn study(body: BodySource, scene: SceneKind) -> ValidateRequest {
+        ValidateRequest {
+            body,
+            scene,
+            profile: None,
+            count: None,
+            fidelity: dem::Fidelity::Fast,
+            threads: None,
+            seed: 1,
+            design_load_kpa: 700.0,
+            load_model: LoadModel::Linear,
+            strength: super::strength::study_strength(),
+            powder_bed: false,
+            resolution: Resolution::Standard,
+            strength_options: StrengthOptions::of(super::strength::StrengthModel::Fast),
+            checkpoint: None,
+            checkpoint_every_s: 60.0,
+        }
+    }
+}
+
 /// Everything a validation produced.
 #[derive(Clone, Debug, Serialize)]
 pub struct Validation {

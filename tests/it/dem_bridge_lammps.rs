@@ -11,7 +11,7 @@ use aggfab::dem_bridge::lammps::{
 };
 use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::strength::StrengthModel;
-use aggfab::dem_bridge::validate::{BodySource, LoadModel, ValidateRequest, pack, prepare};
+use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, pack, prepare};
 use aggfab::dem_bridge::verdict::{StrengthOptions, study_strength};
 use aggfab::geometry::{self, Capsule, Resolution, ShapeKind, ShapeRequest};
 use std::f64::consts::PI;
@@ -49,24 +49,16 @@ fn tetrahedron() -> geometry::Shape {
 
 fn request(shape: geometry::Shape, count: usize, profile: &str, seed: u64) -> ValidateRequest {
     ValidateRequest {
-        body: BodySource::Shape {
-            shape,
-            scale: AnisotropicScale::identity(),
-        },
-        scene: SceneKind::Pour,
         profile: Some(fixture(profile)),
         count: Some(count),
-        fidelity: Fidelity::Fast,
-        threads: None,
         seed,
-        design_load_kpa: 700.0,
-        load_model: LoadModel::Linear,
-        strength: study_strength(),
-        powder_bed: false,
-        resolution: Resolution::Standard,
-        strength_options: StrengthOptions::of(StrengthModel::Fast),
-        checkpoint: None,
-        checkpoint_every_s: 60.0,
+        ..ValidateRequest::study(
+            BodySource::Shape {
+                shape,
+                scale: AnisotropicScale::identity(),
+            },
+            SceneKind::Pour,
+        )
     }
 }
 

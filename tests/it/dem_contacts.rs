@@ -47,10 +47,10 @@ fn joints(t: &BodyTemplate, n: usize) -> Vec<Vec3> {
     out
 }
 
-#[test]
-fn tetrahedron_on_a_vertex_is_one_contact_carrying_its_weight() {
-    // The printed part (six 3 mm capsules, 20 mm edge) balanced on one vertex, where three
-    // capsules share a cap: one floor contact carrying m·g (it was three of m·g/3 each).
+/// The printed tetrahedron (six 3 mm capsules, 20 mm edge) let down onto the floor on one
+/// vertex, its centre of mass straight above it, after 0.3 s (η 0.9: at rest); with contact
+/// merging on or off. Returns the simulation, the template and m·g.
+fn on_a_vertex(merge: bool) -> (Sim, BodyTemplate, f64) {
     let t = template(ShapeKind::Tetrahedron, 20.0 / 3.0 + 1.0, 3.0);
     let v = joints(&t, 3)[0];
     let q = turn(v.normalize(), -Vec3::z());
@@ -66,7 +66,11 @@ fn tetrahedron_on_a_vertex_is_one_contact_carrying_its_weight() {
         normal: Vec3::z(),
         velocity_m_per_s: Vec3::zeros(),
     };
-    let mut sim = Sim::new(params(law, dt, 9.81), vec![t.clone()], vec![floor]).unwrap();
+    let p = SimParams {
+        merge_contacts: merge,
+        ..params(law, dt, 9.81)
+    };
+    let mut sim = Sim::new(p, vec![t.clone()], vec![floor]).unwrap();
     // The vertex a hair above the floor, the centre of mass straight above it.
     let x = Vec3::new(0.0, 0.0, v.norm() + r + 1e-5);
     sim.add_body(0, 1.0, x, q, Vec3::zeros(), Vec3::zeros())
@@ -74,6 +78,15 @@ fn tetrahedron_on_a_vertex_is_one_contact_carrying_its_weight() {
     while sim.time_s() < 0.3 {
         sim.step().unwrap();
     }
+    (sim, t, mg)
+}
+
+#[test]
+fn tetrahedron_on_a_vertex_is_one_contact_carrying_its_weight() {
+    // The printed part (six 3 mm capsules, 20 mm edge) balanced on one vertex, where three
+    // capsules share a cap: one floor contact carrying m·g (it was three of m·g/3 each).
+    let (sim, t, mg) = on_a_vertex(true);
+    let r = t.capsules[0].radius_m;
     let walls: Vec<_> = sim
         .contacts()
         .into_iter()
@@ -128,18 +141,26 @@ fn pair_records_merged(
     sim.contacts()
 }
 
-#[test]
-fn two_bodies_touching_at_shared_caps_push_like_two_single_capsules() {
-    // Two tetrahedra vertex to vertex: 3 × 3 capsule pairs see the same two cap spheres. The
-    // merged contact is one spring: Fn = kn/2 · δ, as for two lone spheres of the cap radius.
+/// Two printed tetrahedra vertex to vertex, their cap spheres overlapping by δ = 0.02 dp: body 0
+/// at the origin with its vertex along +x, body 1 at `x1` with its vertex along −x. Returns
+/// the template, `q0`, `x1`, `q1` and δ.
+fn vertex_to_vertex() -> (BodyTemplate, Quat, Vec3, Quat, f64) {
     let t = template(ShapeKind::Tetrahedron, 20.0 / 3.0 + 1.0, 3.0);
     let v = joints(&t, 3)[0];
     let r = t.capsules[0].radius_m;
     let delta = 0.02 * 2.0 * r;
-    // Body 0's vertex points along +x, body 1's along −x, the caps overlapping by δ.
     let q0 = turn(v.normalize(), Vec3::x());
     let q1 = turn(v.normalize(), -Vec3::x());
     let x1 = Vec3::new(2.0 * v.norm() + 2.0 * r - delta, 0.0, 0.0);
+    (t, q0, x1, q1, delta)
+}
+
+#[test]
+fn two_bodies_touching_at_shared_caps_push_like_two_single_capsules() {
+    // Two tetrahedra vertex to vertex: 3 × 3 capsule pairs see the same two cap spheres. The
+    // merged contact is one spring: Fn = kn/2 · δ, as for two lone spheres of the cap radius.
+    let (t, q0, x1, q1, delta) = vertex_to_vertex();
+    let r = t.capsules[0].radius_m;
     let recs = pair_records(&t, q0, x1, q1);
     assert_eq!(recs.len(), 1, "{recs:?}");
     // (One step of 0.1 µs has moved the bodies by ~1e-6 δ: compare against the overlap the
@@ -239,13 +260,7 @@ fn with_merging_off_every_capsule_contact_is_a_spring_of_its_own() {
     // vertex-to-vertex touch above is then its 3 × 3 capsule pairs, each a spring kn/2·δ of its
     // own (nine times the merged contact's force in all), and the tetrahedron balanced on a
     // vertex stands on its three capsules' caps, m·g/3 each by symmetry.
-    let t = template(ShapeKind::Tetrahedron, 20.0 / 3.0 + 1.0, 3.0);
-    let v = joints(&t, 3)[0];
-    let r = t.capsules[0].radius_m;
-    let delta = 0.02 * 2.0 * r;
-    let q0 = turn(v.normalize(), Vec3::x());
-    let q1 = turn(v.normalize(), -Vec3::x());
-    let x1 = Vec3::new(2.0 * v.norm() + 2.0 * r - delta, 0.0, 0.0);
+    let (t, q0, x1, q1, _) = vertex_to_vertex();
     let merged = pair_records_merged(&t, q0, x1, q1, true);
     let apart = pair_records_merged(&t, q0, x1, q1, false);
     assert_eq!(merged.len(), 1, "{merged:?}");
@@ -265,29 +280,7 @@ fn with_merging_off_every_capsule_contact_is_a_spring_of_its_own() {
         merged[0].fn_n
     );
 
-    let q = turn(v.normalize(), -Vec3::z());
-    let law = ContactLaw {
-        eta_n: 0.9,
-        ..ContactLaw::SPEC_POUR
-    };
-    let dt = law.tcol_s(t.mass_kg) / 40.0;
-    let mg = t.mass_kg * 9.81;
-    let floor = Wall::Plane {
-        point_m: Vec3::zeros(),
-        normal: Vec3::z(),
-        velocity_m_per_s: Vec3::zeros(),
-    };
-    let p = SimParams {
-        merge_contacts: false,
-        ..params(law, dt, 9.81)
-    };
-    let mut sim = Sim::new(p, vec![t.clone()], vec![floor]).unwrap();
-    let x = Vec3::new(0.0, 0.0, v.norm() + r + 1e-5);
-    sim.add_body(0, 1.0, x, q, Vec3::zeros(), Vec3::zeros())
-        .unwrap();
-    while sim.time_s() < 0.3 {
-        sim.step().unwrap();
-    }
+    let (sim, _, mg) = on_a_vertex(false);
     let walls: Vec<_> = sim
         .contacts()
         .into_iter()
