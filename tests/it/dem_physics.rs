@@ -420,6 +420,61 @@ fn the_four_lane_sphere_kernel_gives_the_scalar_kernels_bits() {
     // friction, 15000 steps, with the four-lane pair kernel and with the scalar one: positions,
     // velocities and the elastic energy bit for bit (dem::sim::pairs_x4: the same operations
     // per lane).
+    let (a, b, lanes_used) = lane_pile(15000, None);
+    if !lanes_used {
+        eprintln!("no AVX here: both runs took the scalar kernel");
+    }
+    assert!(
+        a.last.pair_contacts > 200,
+        "the pile must be touching: {}",
+        a.last.pair_contacts
+    );
+    assert_same_motion(&a, &b);
+}
+
+#[test]
+fn the_four_lane_kernel_gives_the_scalar_bits_with_sleepers_too() {
+    // The same pile with sleeping on, long enough for part of it to sleep: the kernel takes
+    // the groups of four where nobody sleeps, the scalar path the rest (frozen pairs kept).
+    // The built-in profiles' thresholds (profiles/scenes/pour.toml).
+    let sleep = aggfab::dem::sim::SleepParams {
+        speed_m_per_s: 1e-3,
+        force_ratio: 0.05,
+        quiet_s: 0.02,
+        wake_factor: 4.0,
+    };
+    let (a, b, _) = lane_pile(40000, Some(sleep));
+    let asleep = a.n_asleep();
+    assert!(
+        asleep > 20,
+        "only {asleep} of 250 asleep: the frozen path is not exercised"
+    );
+    assert!(
+        asleep < 240,
+        "{asleep} of 250 asleep: the kernel is not exercised"
+    );
+    assert_eq!(asleep, b.n_asleep());
+    assert_same_motion(&a, &b);
+}
+
+/// Positions, velocities and elastic energy of two runs, bit for bit.
+fn assert_same_motion(a: &Sim, b: &Sim) {
+    assert!(same_bits(a, b), "four-lane and scalar kernels differ");
+    for i in 0..a.n_bodies() {
+        let (va, vb) = (a.velocity(i), b.velocity(i));
+        assert!(
+            va.iter()
+                .zip(vb.iter())
+                .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "body {i}: velocity {va:?} vs {vb:?}"
+        );
+    }
+    assert_eq!(a.last.elastic_j.to_bits(), b.last.elastic_j.to_bits());
+}
+
+/// 250 spheres of three sizes poured into a pile for `steps`, with the four-lane kernel and
+/// with the scalar one; whether the lanes ran (AVX).
+fn lane_pile(steps: usize, sleep: Option<aggfab::dem::sim::SleepParams>) -> (Sim, Sim, bool) {
     let run = |lanes: bool| {
         let s = [sphere(5.0), sphere(6.0), sphere(7.0)];
         let walls = vec![
@@ -433,6 +488,7 @@ fn the_four_lane_sphere_kernel_gives_the_scalar_kernels_bits() {
         let p = params(ContactLaw::SPEC_POUR, 2e-5, 9.81, Integrator::Verlet);
         let mut sim = Sim::new(p, s.to_vec(), walls).unwrap();
         let used = sim.set_lane_kernel(lanes);
+        sim.set_sleep(sleep);
         for k in 0..250 {
             let x = lattice_site(k, 7, 0.0095, 0.006, 0.011);
             sim.add_body(
@@ -445,32 +501,14 @@ fn the_four_lane_sphere_kernel_gives_the_scalar_kernels_bits() {
             )
             .unwrap();
         }
-        for _ in 0..15000 {
+        for _ in 0..steps {
             sim.step().unwrap();
         }
         (sim, used)
     };
-    let (a, lanes_used) = run(true);
+    let (a, used) = run(true);
     let (b, _) = run(false);
-    if !lanes_used {
-        eprintln!("no AVX here: both runs took the scalar kernel");
-    }
-    assert!(
-        a.last.pair_contacts > 200,
-        "the pile must be touching: {}",
-        a.last.pair_contacts
-    );
-    assert!(same_bits(&a, &b), "four-lane and scalar kernels differ");
-    for i in 0..a.n_bodies() {
-        let (va, vb) = (a.velocity(i), b.velocity(i));
-        assert!(
-            va.iter()
-                .zip(vb.iter())
-                .all(|(x, y)| x.to_bits() == y.to_bits()),
-            "body {i}: velocity {va:?} vs {vb:?}"
-        );
-    }
-    assert_eq!(a.last.elastic_j.to_bits(), b.last.elastic_j.to_bits());
+    (a, b, used)
 }
 
 #[test]

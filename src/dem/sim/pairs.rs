@@ -256,7 +256,8 @@ fn for_chunks<F>(
 /// load it had, and the body pass reuses its sum. `ONE`: every body has one capsule (spheres),
 /// so every body pair is one capsule pair and the group scan is skipped; false is right for
 /// any scene. `lanes`: sphere pairs four at a time ([`super::pairs_x4`], same bits) where the
-/// case is covered (springs, rotation, one capsule per body, sleeping off).
+/// case is covered (springs, rotation, one capsule per body; with sleeping on, groups of four
+/// in which nobody sleeps).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
@@ -277,7 +278,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     let mut frozen_force = 0.0;
     let mut dummy = Vec3::zeros();
     let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
-    let lanes = lanes && ONE && FRIC && ROT && lc.is_empty();
+    let lanes = lanes && ONE && FRIC && ROT;
     let mut g0 = 0;
     while g0 < pc.len() {
         if lanes {
@@ -298,6 +299,10 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                     on,
                 )
             };
+            // The kernel takes only groups where nobody sleeps: all evaluated, none frozen.
+            if !lc.is_empty() {
+                lc[g0..g0 + done].fill(1);
+            }
             g0 += done;
             if g0 == pc.len() {
                 break;
