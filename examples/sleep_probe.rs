@@ -1,7 +1,7 @@
 //! Where a pour's time goes with sleeping on or off: the SPEC sphere pour, sampled every
 //! 0.5 s of simulated time (bodies, asleep, wall seconds and body-steps per second in the
-//! interval). `cargo run --release --example sleep_probe -- N FIDELITY MODE THREADS`
-//! (MODE off | on). docs/dem.md, "Where a pour's time goes".
+//! interval). `cargo run --release --example sleep_probe -- N FIDELITY MODE THREADS
+//! [SPEED_M_PER_S FORCE_RATIO]` (MODE off | on). docs/dem.md, "Where a pour's time goes".
 
 use aggfab::dem::body::BodyTemplate;
 use aggfab::dem::scene::{BodySpec, Fidelity, RunOptions, SceneConfig, SceneKind, SceneRun};
@@ -28,7 +28,11 @@ fn main() {
         Resolution::Standard,
     )
     .unwrap();
-    let text = format!("[sleep]\nmode = \"{mode}\"\n");
+    // Optional thresholds: SPEED_M_PER_S FORCE_RATIO (the profile's defaults otherwise).
+    let mut text = format!("[sleep]\nmode = \"{mode}\"\n");
+    if let (Some(v), Some(f)) = (a.get(5), a.get(6)) {
+        text.push_str(&format!("speed_m_per_s = {v}\nforce_ratio = {f}\n"));
+    }
     let cfg = SceneConfig::parse(&text, "probe", Some(SceneKind::Pour)).unwrap();
     let mut run = SceneRun::new(&cfg, &BodySpec::single(sph, n), 1, fidelity).unwrap();
     let t0 = Instant::now();
