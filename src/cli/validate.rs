@@ -374,7 +374,8 @@ pub fn run(args: ValidateArgs) -> Result<()> {
     let mut progress = bar.callback();
     let v = match &args.glued_spheres {
         Some(k) => {
-            let spheres: aggfab::dem_bridge::lammps::SpheresPerCapsule = k.parse()?;
+            let spheres =
+                aggfab::dem_bridge::lammps::SpheresPerCapsule::parse_option(k, "--glued-spheres")?;
             let (v, _k) = aggfab::dem_bridge::lammps::validate_glued(
                 &req,
                 spheres,

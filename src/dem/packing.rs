@@ -203,6 +203,12 @@ impl Packing {
                 ));
             }
         }
+        if !scene.contact.merge {
+            warnings.push(
+                "[contact] merge = false: every capsule contact was its own spring (as LAMMPS's glued spheres have them), so a touch at a joint or along a rod counted several times in the forces, k and the coordination: a comparison run, not SPEC's model (issue 12)"
+                    .to_string(),
+            );
+        }
         if !porosity_trimmed.is_finite() {
             warnings.push(format!(
                 "the packing is lower than twice core_trim_mm ({:.0} mm): porosity_trimmed is undefined (reported as 0)",

@@ -163,6 +163,11 @@ fn spheres_per_capsule_rejects_bad_counts_with_a_fix() {
     for bad in ["1", "0", "-3", "many", "1001"] {
         let e = bad.parse::<SpheresPerCapsule>().unwrap_err().to_string();
         assert!(e.contains("--lammps-spheres") && e.contains("auto"), "{e}");
+        // The same counts under `--glued-spheres` name that option.
+        let e = SpheresPerCapsule::parse_option(bad, "--glued-spheres")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--glued-spheres") && e.contains("auto"), "{e}");
     }
     assert_eq!(
         "auto".parse::<SpheresPerCapsule>().unwrap(),
@@ -585,6 +590,14 @@ fn a_glued_sphere_run_is_aggfabs_engine_on_the_decks_bodies_judged_as_capsules()
         (0.6..0.95).contains(&v.analysis.porosity),
         "{}",
         v.analysis.porosity
+    );
+    assert!(
+        pk.stats
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("[contact] merge = false")),
+        "{:?}",
+        pk.stats.warnings
     );
     assert!(
         pk.stats

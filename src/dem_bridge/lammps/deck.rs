@@ -66,13 +66,22 @@ pub enum SpheresPerCapsule {
 
 impl std::str::FromStr for SpheresPerCapsule {
     type Err = Error;
+    /// As `--lammps-spheres` gives it ([`SpheresPerCapsule::parse_option`]).
     fn from_str(s: &str) -> Result<Self> {
+        Self::parse_option(s, "--lammps-spheres")
+    }
+}
+
+impl SpheresPerCapsule {
+    /// `auto` or a count from 2 to 1000, as the command-line option `option` gives it (the
+    /// error names that option).
+    pub fn parse_option(s: &str, option: &str) -> Result<Self> {
         if s == "auto" {
             return Ok(SpheresPerCapsule::Auto);
         }
         let bad = || {
             Error::input(
-                "--lammps-spheres",
+                option,
                 format!("'{s}' is not a number of spheres per capsule"),
                 "give auto or a whole number from 2 to 1000",
             )
@@ -85,9 +94,7 @@ impl std::str::FromStr for SpheresPerCapsule {
         }
         Ok(SpheresPerCapsule::Fixed(k))
     }
-}
 
-impl SpheresPerCapsule {
     /// `k` for a template.
     pub fn for_template(self, t: &BodyTemplate) -> usize {
         match self {
