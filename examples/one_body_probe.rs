@@ -30,10 +30,8 @@ fn main() {
         ShapeKind::Tetrapod,
         &ShapeRequest {
             ar: Some(4.5),
-            dp_mm: None,
             volume_mm3: Some(733.0),
-            sphericity: None,
-            edge_mm: None,
+            ..Default::default()
         },
         None,
         Resolution::Standard,

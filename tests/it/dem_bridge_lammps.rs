@@ -27,10 +27,8 @@ fn fixture(name: &str) -> PathBuf {
 fn tetrapod() -> geometry::Shape {
     let req = ShapeRequest {
         ar: Some(4.5),
-        dp_mm: None,
         volume_mm3: Some(733.0),
-        sphericity: None,
-        edge_mm: None,
+        ..Default::default()
     };
     geometry::resolve(ShapeKind::Tetrapod, &req, None, Resolution::Standard).unwrap()
 }
