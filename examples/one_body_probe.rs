@@ -14,9 +14,9 @@
 //! ```
 //!
 //! (with COUNT = 1 the group is the one body). Compare rows of the same step.
-use aggfab::dem::scene::{BodySpec, RunOptions, SceneRun, in_pool, time_step};
+use aggfab::dem::scene::{BodySpec, RunOptions, SceneRun, in_pool};
 use aggfab::dem::{Fidelity, SceneKind};
-use aggfab::dem_bridge::lammps::{deck::glued_time_step_s, glued::glued_body_template};
+use aggfab::dem_bridge::lammps::{SpheresPerCapsule, glue_prepared};
 use aggfab::dem_bridge::sintered::AnisotropicScale;
 use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, prepare};
 use aggfab::geometry::{self, Resolution, ShapeKind, ShapeRequest};
@@ -52,9 +52,7 @@ fn main() {
     };
     let mut p = prepare(&req).unwrap();
     if k >= 2 {
-        let ts = time_step(&p.cfg, &BodySpec::single(p.template.clone(), 1)).unwrap();
-        p.cfg.time.dt_s = Some(glued_time_step_s(&p.cfg, &ts, k));
-        p.template = glued_body_template(&p.template, k).unwrap();
+        glue_prepared(&mut p, SpheresPerCapsule::Fixed(k)).unwrap();
     }
     let spec = BodySpec::single(p.template.clone(), p.count);
     in_pool(Some(1), |_| {

@@ -168,10 +168,9 @@ impl Packing {
         top_m: f64,
         run: RunFigures,
     ) -> Packing {
-        let radius = container.radius_m;
         let trim = scene.output.core_trim_mm * 1e-3;
-        let porosity = porosity_between(&templates, &bodies, radius, 0.0, top_m);
-        let porosity_trimmed = porosity_between(&templates, &bodies, radius, trim, top_m - trim);
+        let (porosity, porosity_trimmed) =
+            bed_porosities(&templates, &bodies, &container, &scene, top_m);
         let n = bodies.len();
         let pair_contacts = contacts.iter().filter(|c| c.body_j.is_some()).count();
         let wall_contacts = contacts.len() - pair_contacts;
@@ -288,11 +287,14 @@ impl Packing {
             b.volume_m3 = t.volume_m3 * s.powi(3);
             b.mass_kg = t.mass_kg * s.powi(3);
         }
-        let radius = self.container.radius_m;
-        let trim = self.scene.output.core_trim_mm * 1e-3;
-        let top = self.stats.bed_height_m;
-        self.stats.porosity = porosity_between(&templates, &self.bodies, radius, 0.0, top);
-        let trimmed = porosity_between(&templates, &self.bodies, radius, trim, top - trim);
+        let (porosity, trimmed) = bed_porosities(
+            &templates,
+            &self.bodies,
+            &self.container,
+            &self.scene,
+            self.stats.bed_height_m,
+        );
+        self.stats.porosity = porosity;
         self.stats.porosity_trimmed = if trimmed.is_finite() { trimmed } else { 0.0 };
         self.stats.capsules = self.bodies.iter().map(|b| b.capsules.len()).sum();
         self.templates = templates;
@@ -327,6 +329,23 @@ impl Packing {
             })
             .collect()
     }
+}
+
+/// The porosity of the whole bed (floor to `top_m`) and of the bed less `[output]
+/// core_trim_mm` at both ends (NaN when the bed is lower than twice that).
+fn bed_porosities(
+    templates: &[BodyTemplate],
+    bodies: &[BodyRecord],
+    container: &Container,
+    scene: &super::SceneConfig,
+    top_m: f64,
+) -> (f64, f64) {
+    let radius = container.radius_m;
+    let trim = scene.output.core_trim_mm * 1e-3;
+    (
+        porosity_between(templates, bodies, radius, 0.0, top_m),
+        porosity_between(templates, bodies, radius, trim, top_m - trim),
+    )
 }
 
 /// Highest point of any body above the floor, m.

@@ -106,6 +106,21 @@ pub fn validate_from_lammps(
     ))
 }
 
+/// Turns a prepared scene's body into the deck's glued spheres ([`glued::glued_body_template`],
+/// `spheres` per capsule) and its step into the deck's ([`deck::glued_time_step_s`]); returns
+/// the capsule body it replaced and k.
+pub fn glue_prepared(
+    p: &mut PreparedScene,
+    spheres: SpheresPerCapsule,
+) -> Result<(crate::dem::BodyTemplate, usize)> {
+    let capsule_body = p.template.clone();
+    let k = spheres.for_template(&capsule_body);
+    let ts = crate::dem::scene::time_step(&p.cfg, &BodySpec::single(capsule_body.clone(), 1))?;
+    p.cfg.time.dt_s = Some(deck::glued_time_step_s(&p.cfg, &ts, k));
+    p.template = glued::glued_body_template(&capsule_body, k)?;
+    Ok((capsule_body, k))
+}
+
 /// [`super::validate::validate`] with aggfab's DEM running the deck's bodies: each body is its
 /// glued spheres ([`glued::glued_body_template`], `spheres` per capsule, the union's mass
 /// properties) at the deck's step ([`deck::glued_time_step_s`]); the packing is then redrawn
@@ -120,11 +135,7 @@ pub fn validate_glued(
     progress: Option<&mut (dyn FnMut(&crate::dem::scene::Progress) + Send)>,
 ) -> Result<(Validation, usize)> {
     let mut p = super::validate::prepare(req)?;
-    let capsule_body = p.template.clone();
-    let k = spheres.for_template(&capsule_body);
-    let ts = crate::dem::scene::time_step(&p.cfg, &BodySpec::single(capsule_body.clone(), 1))?;
-    p.cfg.time.dt_s = Some(deck::glued_time_step_s(&p.cfg, &ts, k));
-    p.template = glued::glued_body_template(&capsule_body, k)?;
+    let (capsule_body, k) = glue_prepared(&mut p, spheres)?;
     let mut packed = super::validate::pack_prepared(req, p, progress)?;
     packed.packing = packed.packing.redrawn(vec![capsule_body]);
     packed.packing.stats.warnings.push(format!(

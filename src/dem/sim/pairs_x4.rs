@@ -15,7 +15,8 @@
 //! result is bit-identical to the scalar path (the tests below, and tests/it/dem_physics.rs on a
 //! whole pile), so
 //! the kernel is a speed choice only. It covers the case every study sphere scene runs: every
-//! body one sphere, tangential springs and rotation on, sleeping off.
+//! body one sphere, tangential springs and rotation on; with sleeping on it takes the groups
+//! of four in which nobody sleeps ([`fits`]), and the scalar path the rest.
 
 use super::Kin;
 use super::pairs::{PairOut, PhysicalContact};
