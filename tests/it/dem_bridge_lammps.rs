@@ -539,9 +539,10 @@ fn a_standard_compression_deck_is_written_with_the_linear_load_model() {
 
 #[test]
 fn a_glued_sphere_run_is_aggfabs_engine_on_the_decks_bodies_judged_as_capsules() {
-    // `validate --glued-spheres 4` on 30 study tetrapods (pour-small.toml, fast): the DEM runs
-    // the deck's bodies (13 point capsules each, k = 4) with every sphere contact its own
-    // spring, at the deck's step, and the packing comes back as the capsule bodies.
+    // `validate --glued-spheres 10` on 30 study tetrapods (pour-small.toml, fast): the DEM runs
+    // the deck's bodies (37 point capsules each, k = 10) with every sphere contact its own
+    // spring, at the deck's step (at k = 10 shorter than the scene's, so a run at the scene's
+    // own step would fail the check), and the packing comes back as the capsule bodies.
     let dir = temp_dir("glued");
     let profile = dir.join("unmerged.toml");
     let base = std::fs::read_to_string(fixture("pour-small.toml")).unwrap();
@@ -549,12 +550,23 @@ fn a_glued_sphere_run_is_aggfabs_engine_on_the_decks_bodies_judged_as_capsules()
     let mut req = request(tetrapod(), 30, "pour-small.toml", 2);
     req.profile = Some(profile);
     let p = prepare(&req).unwrap();
-    let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(4), 2).unwrap();
-    let (v, k) = lammps::validate_glued(&req, SpheresPerCapsule::Fixed(4), None).unwrap();
-    assert_eq!(k, 4);
+    let deck = deck_of(&p, Fidelity::Fast, SpheresPerCapsule::Fixed(10), 2).unwrap();
+    let (v, k) = lammps::validate_glued(&req, SpheresPerCapsule::Fixed(10), None).unwrap();
+    assert_eq!(k, 10);
     let pk = &v.packing;
-    // The deck's step (the same rule, not a copy of its number).
+    // The deck's step (the same rule, not a copy of its number), below the scene's own.
     assert_eq!(pk.stats.dt_s, deck.plan.dt_s);
+    let own = aggfab::dem::scene::time_step(
+        &p.cfg,
+        &aggfab::dem::scene::BodySpec::single(p.template.clone(), 1),
+    )
+    .unwrap();
+    assert!(
+        pk.stats.dt_s < own.dt_s,
+        "{} vs {}",
+        pk.stats.dt_s,
+        own.dt_s
+    );
     assert!(!pk.scene.contact.merge);
     // Redrawn as capsules: the template is the union, 4 capsules per body, its volume.
     assert_eq!(pk.templates.len(), 1);
@@ -563,7 +575,7 @@ fn a_glued_sphere_run_is_aggfabs_engine_on_the_decks_bodies_judged_as_capsules()
     assert!((pk.bodies[0].volume_m3 / p.template.volume_m3 - 1.0).abs() < 1e-12);
     // The glued spheres sit in the union's body frame: every cap centre carries a sphere, so
     // the redrawn bodies reach exactly as high as the spheres did.
-    let glued = lammps::glued::glued_body_template(&p.template, 4).unwrap();
+    let glued = lammps::glued::glued_body_template(&p.template, 10).unwrap();
     for b in &pk.bodies {
         let rm = b.orientation.matrix();
         let top_spheres = glued
