@@ -3,8 +3,11 @@
 //! stored exactly — f64 bit patterns — and the trajectory does not depend on when the
 //! neighbour list is rebuilt or on the thread count).
 //!
-//! Format: the magic line `AGGFAB-DEM-CHECKPOINT v3\n`, then a postcard (serde) encoding of
-//! [`Checkpoint`].
+//! Format: the magic line `AGGFAB-DEM-CHECKPOINT v4\n`, then a postcard (serde) encoding of
+//! [`Checkpoint`]. Postcard does not describe its fields, so any change to a serialized type
+//! (a new profile key, say) must bump the version: an old file then gets "written by an older
+//! aggfab" instead of "damaged". `tests/fixtures/dem/pour-3.ckpt` pins the layout: its test
+//! fails until the version is bumped and the fixture rewritten.
 
 use super::Fidelity;
 use super::scene::{BodySpec, SceneConfig, SceneState};
@@ -13,7 +16,24 @@ use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-const MAGIC: &[u8] = b"AGGFAB-DEM-CHECKPOINT v3\n";
+/// The current format's first line.
+pub const MAGIC: &[u8] = b"AGGFAB-DEM-CHECKPOINT v4\n";
+
+/// Older formats, with what each predates.
+const OLDER: [(&[u8], &str); 3] = [
+    (
+        b"AGGFAB-DEM-CHECKPOINT v1\n",
+        "v1: before the piston's overlap guard",
+    ),
+    (
+        b"AGGFAB-DEM-CHECKPOINT v2\n",
+        "v2: before the staged lattice release",
+    ),
+    (
+        b"AGGFAB-DEM-CHECKPOINT v3\n",
+        "v3: before the `[contact] merge` profile key",
+    ),
+];
 
 /// Everything a run needs to continue.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -39,19 +59,19 @@ pub fn write(path: &Path, ck: &Checkpoint, inputs: &[PathBuf]) -> Result<()> {
 /// Reads a checkpoint; a file that is not one, or is truncated, is an input error.
 pub fn read(path: &Path) -> Result<Checkpoint> {
     let bytes = std::fs::read(path).map_err(|e| Error::unreadable(path, &e))?;
-    if bytes.starts_with(b"AGGFAB-DEM-CHECKPOINT v1\n")
-        || bytes.starts_with(b"AGGFAB-DEM-CHECKPOINT v2\n")
-    {
+    if let Some((_, what)) = OLDER.iter().find(|(magic, _)| bytes.starts_with(magic)) {
         return Err(Error::input(
             path.display().to_string(),
-            "is a checkpoint of an older aggfab (v1: before the piston's overlap guard; v2: before the staged lattice release); it cannot be resumed by this version",
-            "start the run again (its inputs are unchanged)",
+            format!(
+                "is a checkpoint of an older aggfab ({what}); it cannot be resumed by this version"
+            ),
+            "start the run again (its inputs are unchanged), or finish it with the aggfab that wrote it",
         ));
     }
     let Some(body) = bytes.strip_prefix(MAGIC) else {
         return Err(Error::input(
             path.display().to_string(),
-            "is not an aggfab DEM checkpoint (v3)",
+            "is not an aggfab DEM checkpoint (v4)",
             "give a file written by `aggfab pack --checkpoint FILE`",
         ));
     };

@@ -88,15 +88,20 @@ fn bad_flags_fail_cleanly() {
     }
     let dir = tempfile::tempdir().unwrap();
     let junk = dir.path().join("junk.ckpt");
-    std::fs::write(&junk, b"AGGFAB-DEM-CHECKPOINT v3\n\x01\x02").unwrap();
-    let o = aggfab()
-        .args(["pack", "--resume"])
-        .arg(&junk)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("damaged or truncated"), "{err}");
+    for (head, says) in [
+        (&b"AGGFAB-DEM-CHECKPOINT v4\n"[..], "damaged or truncated"),
+        (&b"AGGFAB-DEM-CHECKPOINT v3\n"[..], "older aggfab (v3"),
+    ] {
+        std::fs::write(&junk, [head, b"\x01\x02"].concat()).unwrap();
+        let o = aggfab()
+            .args(["pack", "--resume"])
+            .arg(&junk)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(says), "{err}");
+    }
 }
 
 #[test]

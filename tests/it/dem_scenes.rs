@@ -268,6 +268,49 @@ fn a_piston_that_would_crush_a_sparse_bed_stops_and_refuses() {
     );
 }
 
+/// The checkpoint's layout is pinned by a committed file: postcard does not describe its fields,
+/// so a serialized type changed without bumping `checkpoint::MAGIC` reads old files as
+/// "damaged" (it happened once: `[contact] merge` joined the profile inside v3). After a bump,
+/// rewrite the fixture: `AGGFAB_WRITE_FIXTURES=1 cargo test --release --test it checkpoint_layout`.
+#[test]
+fn checkpoint_layout_is_pinned_by_a_fixture() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/dem/pour-3.ckpt");
+    if std::env::var_os("AGGFAB_WRITE_FIXTURES").is_some() {
+        // Three tetrapods 40 ms into a small pour: bodies, springs and the scene's schedule.
+        let cfg = SceneConfig::parse(
+            "[pour]\ninsertion_height_mm = 60.0\nsettle_max_s = 0.2\nsettle_min_s = 0.2\n",
+            "t",
+            Some(SceneKind::Pour),
+        )
+        .unwrap();
+        let spec = BodySpec::single(template(ShapeKind::Tetrapod, 4.5, 4.0), 3);
+        let mut run = SceneRun::new(&cfg, &spec, 1, Fidelity::Fast).unwrap();
+        assert!(!run.run(&mut RunOptions::default(), Some(2000)).unwrap());
+        checkpoint::write(&path, &run.checkpoint(), &[]).unwrap();
+    }
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(
+        bytes.starts_with(checkpoint::MAGIC),
+        "the fixture is of another checkpoint version: rewrite it (see this test's notes)"
+    );
+    let ck = checkpoint::read(&path).unwrap_or_else(|e| {
+        panic!("a serialized type changed without a version bump: bump checkpoint::MAGIC, list the old one, rewrite the fixture ({e})")
+    });
+    // Decoding and encoding again give the file back byte for byte: the whole layout is this
+    // version's, not only a prefix of it.
+    let dir = tempfile::tempdir().unwrap();
+    let again = dir.path().join("again.ckpt");
+    checkpoint::write(&again, &ck, &[]).unwrap();
+    assert!(
+        std::fs::read(&again).unwrap() == bytes,
+        "the fixture decodes but does not encode back to itself: bump checkpoint::MAGIC"
+    );
+    // And it resumes to the end of its pour.
+    let done = aggfab::dem::scene::resume_scene(&path, RunOptions::default()).unwrap();
+    assert_eq!(done.bodies.len(), 3);
+}
+
 #[test]
 fn checkpoint_round_trip_continues_bit_identically() {
     // A small tetrapod pour (AB3, to cover its history too): run 3000 steps, checkpoint to a
