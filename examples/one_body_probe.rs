@@ -8,12 +8,20 @@
 //! after its first `thermo_modify` line
 //!
 //! ```text
-//! variable xc equal xcm(clumps,x)    (likewise yc, zc; vxc, vyc, vzc with vcm(clumps,·);
-//!                                     wx, wy, wz with omega(clumps,·))
+//! variable xc equal xcm(clumps,x)    (likewise yc, zc; vxc, vyc, vzc with vcm(clumps,·))
+//! compute  wl all rigid/local rig omegax omegay omegaz
+//! compute  ws all reduce sum c_wl[1] c_wl[2] c_wl[3]
+//! variable wx equal c_ws[1]          (likewise wy, wz with c_ws[2], c_ws[3])
 //! fix traj all print 10 "$(time:%.9g) ${xc} ${yc} ${zc} ${vxc} ${vyc} ${vzc} ${wx} ${wy} ${wz}" file traj.txt screen no
 //! ```
 //!
-//! (with COUNT = 1 the group is the one body). Compare rows of the same step.
+//! (with COUNT = 1 the group is the one body). The spin comes from `rigid/small` itself:
+//! LAMMPS's `omega(group)` solves the group's point-mass inertia, without the spheres' own, and
+//! drops the spin about the axis of a body whose spheres are in a line (a rod's). Compare rows of
+//! the same step. While a contact force changes, the printed velocities differ by
+//! `(f[n+1] − f[n])·dt/2m` by construction: aggfab prints the velocity its next forces will use
+//! (the full step's, predicted with the last force), LAMMPS the full step's after its final
+//! half kick (and LAMMPS's forces use the half-step velocity).
 use aggfab::dem::scene::{BodySpec, RunOptions, SceneRun, in_pool};
 use aggfab::dem::{Fidelity, SceneKind};
 use aggfab::dem_bridge::lammps::{SpheresPerCapsule, glue_prepared};
