@@ -27,6 +27,90 @@ pub struct CapsuleWorld {
     pub point: bool,
 }
 
+fn centre(c: &CapsuleWorld) -> Vec3 {
+    (c.a + c.b) * 0.5
+}
+
+/// Radius of a capsule's bounding sphere about its centre, m.
+fn bound(c: &CapsuleWorld) -> f64 {
+    0.5 * (c.b - c.a).norm() + c.radius
+}
+
+/// A uniform cell grid of capsule centres; cells are at least the largest bounding diameter
+/// plus the largest reach asked of [`Grid::walk`], so the 27 cells around a capsule hold
+/// every capsule it can be listed with.
+struct Grid<'a> {
+    lo: Vec3,
+    h: f64,
+    dims: [usize; 3],
+    cell_start: &'a [u32],
+    /// Per capsule in cell order: centre, bounding radius, index, body.
+    cell_sph: Vec<(Vec3, f64, u32, u32)>,
+}
+
+impl Grid<'_> {
+    fn cell_index(&self, p: &Vec3) -> [usize; 3] {
+        let mut ix = [0usize; 3];
+        for k in 0..3 {
+            ix[k] = (((p[k] - self.lo[k]) / self.h) as usize).min(self.dims[k] - 1);
+        }
+        ix
+    }
+
+    fn flat(&self, ix: [usize; 3]) -> usize {
+        (ix[2] * self.dims[1] + ix[1]) * self.dims[0] + ix[0]
+    }
+
+    /// Pushes onto `js` every capsule `j` of another body whose axis comes within
+    /// `r_i + r_j + extra` of capsule `i`'s, where `reach(j)` gives `extra` (`None`: skip j).
+    fn walk(
+        &self,
+        caps: &[CapsuleWorld],
+        i: usize,
+        reach: impl Fn(u32) -> Option<f64>,
+        js: &mut Vec<u32>,
+    ) {
+        let ci = &caps[i];
+        let mi = centre(ci);
+        let ri = bound(ci);
+        let di = ci.b - ci.a;
+        let ix = self.cell_index(&mi);
+        let dims = self.dims;
+        for z in ix[2].saturating_sub(1)..(ix[2] + 2).min(dims[2]) {
+            for y in ix[1].saturating_sub(1)..(ix[1] + 2).min(dims[1]) {
+                let row = (z * dims[1] + y) * dims[0];
+                let x0 = ix[0].saturating_sub(1);
+                let x1 = (ix[0] + 2).min(dims[0]);
+                // Cells x0..x1 of a row are contiguous in cell order.
+                let (s, e) = (
+                    self.cell_start[row + x0] as usize,
+                    self.cell_start[row + x1] as usize,
+                );
+                for &(mj, rj, j, bj) in &self.cell_sph[s..e] {
+                    if bj == ci.body {
+                        continue;
+                    }
+                    let Some(extra) = reach(j) else {
+                        continue;
+                    };
+                    let reach_b = ri + rj + extra;
+                    if (mj - mi).norm_squared() >= reach_b * reach_b {
+                        continue;
+                    }
+                    let cj = &caps[j as usize];
+                    let dj = cj.b - cj.a;
+                    let (s, t) = closest_parameters(&ci.a, &di, &cj.a, &dj);
+                    let g = (cj.a + dj * t) - (ci.a + di * s);
+                    let reach = ci.radius + cj.radius + extra;
+                    if g.norm_squared() < reach * reach {
+                        js.push(j);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The order of the list: body pair, then capsule pair.
 #[inline]
 fn order_key(caps: &[CapsuleWorld], (i, j): (u32, u32)) -> (u32, u32, u32, u32) {
@@ -77,6 +161,8 @@ pub struct NeighborList {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     pub builds: u64,
+    /// Builds that were partial ([`NeighborList::refresh`]).
+    pub refreshes: u64,
 }
 
 impl NeighborList {
@@ -92,78 +178,8 @@ impl NeighborList {
     ) {
         self.builds += 1;
         let n = caps.len();
-        let centre = |c: &CapsuleWorld| (c.a + c.b) * 0.5;
-        let bound = |c: &CapsuleWorld| 0.5 * (c.b - c.a).norm() + c.radius;
-        let mut lo = Vec3::repeat(f64::INFINITY);
-        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-        let mut rmax: f64 = 0.0;
-        for c in caps.iter().filter(|c| c.radius > 0.0) {
-            let m = centre(c);
-            lo = lo.inf(&m);
-            hi = hi.sup(&m);
-            rmax = rmax.max(bound(c));
-        }
         let mut new_pairs: Vec<(u32, u32)> = Vec::new();
-        if rmax > 0.0 {
-            let mut h = 2.0 * rmax + skin;
-            let ext = hi - lo;
-            let mut dims = [0usize; 3];
-            loop {
-                for k in 0..3 {
-                    dims[k] = ((ext[k] / h).floor() as usize + 1).max(1);
-                }
-                // Bodies flung far away must not blow the grid up: cap the cell count.
-                if dims[0] * dims[1] * dims[2] <= 4 * n + 64 {
-                    break;
-                }
-                h *= 1.5;
-            }
-            let ncell = dims[0] * dims[1] * dims[2];
-            let cell_index = |p: &Vec3| -> [usize; 3] {
-                let mut ix = [0usize; 3];
-                for k in 0..3 {
-                    ix[k] = (((p[k] - lo[k]) / h) as usize).min(dims[k] - 1);
-                }
-                ix
-            };
-            let flat = |ix: [usize; 3]| (ix[2] * dims[1] + ix[1]) * dims[0] + ix[0];
-            self.cell_of.clear();
-            self.cell_of.extend(caps.iter().map(|c| {
-                if c.radius > 0.0 {
-                    flat(cell_index(&centre(c))) as u32
-                } else {
-                    u32::MAX
-                }
-            }));
-            self.cell_start.clear();
-            self.cell_start.resize(ncell + 1, 0);
-            for &c in &self.cell_of {
-                if c != u32::MAX {
-                    self.cell_start[c as usize + 1] += 1;
-                }
-            }
-            for i in 0..ncell {
-                self.cell_start[i + 1] += self.cell_start[i];
-            }
-            self.cell_items.clear();
-            self.cell_items.resize(self.cell_start[ncell] as usize, 0);
-            let mut fill = self.cell_start.clone();
-            for (i, &c) in self.cell_of.iter().enumerate() {
-                if c != u32::MAX {
-                    self.cell_items[fill[c as usize] as usize] = i as u32;
-                    fill[c as usize] += 1;
-                }
-            }
-            // Bounding spheres in cell order: the inner loop reads contiguous memory.
-            let cell_sph: Vec<(Vec3, f64, u32, u32)> = self
-                .cell_items
-                .iter()
-                .map(|&j| {
-                    let c = &caps[j as usize];
-                    (centre(c), bound(c), j, c.body)
-                })
-                .collect();
-            let cell_start = &self.cell_start;
+        if let Some(grid) = self.grid(caps, skin) {
             const CH: usize = 256;
             let per: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CH))
                 .into_par_iter()
@@ -171,42 +187,11 @@ impl NeighborList {
                     let mut out = Vec::new();
                     let mut js: Vec<u32> = Vec::new();
                     for i in chunk * CH..((chunk + 1) * CH).min(n) {
-                        let ci = &caps[i];
-                        if ci.radius <= 0.0 {
+                        if caps[i].radius <= 0.0 {
                             continue;
                         }
                         js.clear();
-                        let mi = centre(ci);
-                        let ri = bound(ci) + skin;
-                        let di = ci.b - ci.a;
-                        let ix = cell_index(&mi);
-                        for z in ix[2].saturating_sub(1)..(ix[2] + 2).min(dims[2]) {
-                            for y in ix[1].saturating_sub(1)..(ix[1] + 2).min(dims[1]) {
-                                let row = (z * dims[1] + y) * dims[0];
-                                let x0 = ix[0].saturating_sub(1);
-                                let x1 = (ix[0] + 2).min(dims[0]);
-                                // Cells x0..x1 of a row are contiguous in cell order.
-                                let (s, e) =
-                                    (cell_start[row + x0] as usize, cell_start[row + x1] as usize);
-                                for &(mj, rj, j, bj) in &cell_sph[s..e] {
-                                    if j as usize <= i || bj == ci.body {
-                                        continue;
-                                    }
-                                    let reach_b = ri + rj;
-                                    if (mj - mi).norm_squared() >= reach_b * reach_b {
-                                        continue;
-                                    }
-                                    let cj = &caps[j as usize];
-                                    let dj = cj.b - cj.a;
-                                    let (s, t) = closest_parameters(&ci.a, &di, &cj.a, &dj);
-                                    let g = (cj.a + dj * t) - (ci.a + di * s);
-                                    let reach = ci.radius + cj.radius + skin;
-                                    if g.norm_squared() < reach * reach {
-                                        js.push(j);
-                                    }
-                                }
-                            }
-                        }
+                        grid.walk(caps, i, |j| (j as usize > i).then_some(skin), &mut js);
                         js.sort_unstable();
                         out.extend(js.iter().map(|&j| (i as u32, j)));
                     }
@@ -235,13 +220,186 @@ impl NeighborList {
                 }
                 s = e;
             }
-            debug_assert!(
-                new_pairs
-                    .windows(2)
-                    .all(|w| order_key(caps, w[0]) < order_key(caps, w[1]))
-            );
         }
-        // Carry the springs of pairs present in both lists (both sorted).
+        self.install(caps, n_bodies, new_pairs, keep_history, chunk_pairs);
+    }
+
+    /// Refreshes only the pairs of the capsules that moved (`moved[c]`: more than `skin/2`
+    /// since their last listing), keeping every other listed pair. `slack[c]` is how far a
+    /// capsule that did not move has gone since its own last listing (< skin/2). A pair of a
+    /// moved capsule `i` with a capsule `j` is listed when its gap is below
+    /// `skin + slack[j]`: `j` may go on for up to `skin/2` from its own reference before it
+    /// is refreshed in turn, that is up to `skin/2 + slack[j]` from where it is now, and `i`
+    /// up to `skin/2` from now, so an unlisted pair cannot close its gap before one of the two
+    /// is refreshed again. The list is the one a full rebuild gives up to pairs apart (which
+    /// give no force), in the same order: the forces are the same bits.
+    #[allow(clippy::too_many_arguments)]
+    pub fn refresh(
+        &mut self,
+        caps: &[CapsuleWorld],
+        n_bodies: usize,
+        skin: f64,
+        keep_history: bool,
+        chunk_pairs: usize,
+        moved: &[bool],
+        slack: &[f64],
+    ) {
+        self.builds += 1;
+        self.refreshes += 1;
+        let max_slack = slack.iter().fold(0.0f64, |a, &b| a.max(b));
+        let movers: Vec<usize> = (0..caps.len())
+            .filter(|&c| moved[c] && caps[c].radius > 0.0)
+            .collect();
+        let mut fresh: Vec<(u32, u32)> = Vec::new();
+        if let Some(grid) = self.grid(caps, skin + max_slack) {
+            const CH: usize = 64;
+            let per: Vec<Vec<(u32, u32)>> = movers
+                .par_chunks(CH)
+                .map(|chunk| {
+                    let mut out = Vec::new();
+                    let mut js: Vec<u32> = Vec::new();
+                    for &i in chunk {
+                        js.clear();
+                        // A pair of two movers is found once, from its lower capsule.
+                        let reach = |j: u32| {
+                            let j = j as usize;
+                            if moved[j] {
+                                (j > i).then_some(skin)
+                            } else {
+                                Some(skin + slack[j])
+                            }
+                        };
+                        grid.walk(caps, i, reach, &mut js);
+                        out.extend(js.iter().map(|&j| {
+                            let (a, b) = (i.min(j as usize), i.max(j as usize));
+                            (a as u32, b as u32)
+                        }));
+                    }
+                    out
+                })
+                .collect();
+            for v in per {
+                fresh.extend(v);
+            }
+        }
+        fresh.sort_unstable_by_key(|&p| order_key(caps, p));
+        // The kept pairs (neither capsule moved) are in order already: merge the two lists.
+        let mut new_pairs = Vec::with_capacity(self.pairs.len() + fresh.len());
+        let mut f = fresh.into_iter().peekable();
+        for &p in self
+            .pairs
+            .iter()
+            .filter(|&&(i, j)| !moved[i as usize] && !moved[j as usize])
+        {
+            let key = order_key(caps, p);
+            while let Some(&q) = f.peek() {
+                if order_key(caps, q) < key {
+                    new_pairs.push(q);
+                    f.next();
+                } else {
+                    break;
+                }
+            }
+            new_pairs.push(p);
+        }
+        new_pairs.extend(f);
+        self.install(caps, n_bodies, new_pairs, keep_history, chunk_pairs);
+    }
+
+    /// The cell grid of `caps` for pairs within `reach_extra` of touching (`None`: no capsule).
+    fn grid(&mut self, caps: &[CapsuleWorld], reach_extra: f64) -> Option<Grid<'_>> {
+        let n = caps.len();
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        let mut rmax: f64 = 0.0;
+        for c in caps.iter().filter(|c| c.radius > 0.0) {
+            let m = centre(c);
+            lo = lo.inf(&m);
+            hi = hi.sup(&m);
+            rmax = rmax.max(bound(c));
+        }
+        if rmax <= 0.0 {
+            return None;
+        }
+        let mut h = 2.0 * rmax + reach_extra;
+        let ext = hi - lo;
+        let mut dims = [0usize; 3];
+        loop {
+            for k in 0..3 {
+                dims[k] = ((ext[k] / h).floor() as usize + 1).max(1);
+            }
+            // Bodies flung far away must not blow the grid up: cap the cell count.
+            if dims[0] * dims[1] * dims[2] <= 4 * n + 64 {
+                break;
+            }
+            h *= 1.5;
+        }
+        let ncell = dims[0] * dims[1] * dims[2];
+        let grid = Grid {
+            lo,
+            h,
+            dims,
+            cell_start: &[],
+            cell_sph: Vec::new(),
+        };
+        self.cell_of.clear();
+        self.cell_of.extend(caps.iter().map(|c| {
+            if c.radius > 0.0 {
+                grid.flat(grid.cell_index(&centre(c))) as u32
+            } else {
+                u32::MAX
+            }
+        }));
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for &c in &self.cell_of {
+            if c != u32::MAX {
+                self.cell_start[c as usize + 1] += 1;
+            }
+        }
+        for i in 0..ncell {
+            self.cell_start[i + 1] += self.cell_start[i];
+        }
+        self.cell_items.clear();
+        self.cell_items.resize(self.cell_start[ncell] as usize, 0);
+        let mut fill = self.cell_start.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            if c != u32::MAX {
+                self.cell_items[fill[c as usize] as usize] = i as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        // Bounding spheres in cell order: the inner loop reads contiguous memory.
+        let cell_sph = self
+            .cell_items
+            .iter()
+            .map(|&j| {
+                let c = &caps[j as usize];
+                (centre(c), bound(c), j, c.body)
+            })
+            .collect();
+        Some(Grid {
+            cell_start: &self.cell_start,
+            cell_sph,
+            ..grid
+        })
+    }
+
+    /// Installs `new_pairs` (in list order) as the list: carries the springs of pairs present
+    /// in both lists, cuts the work items and indexes the pairs per body.
+    fn install(
+        &mut self,
+        caps: &[CapsuleWorld],
+        n_bodies: usize,
+        new_pairs: Vec<(u32, u32)>,
+        keep_history: bool,
+        chunk_pairs: usize,
+    ) {
+        debug_assert!(
+            new_pairs
+                .windows(2)
+                .all(|w| order_key(caps, w[0]) < order_key(caps, w[1]))
+        );
         if keep_history {
             self.history = carry_by_pair(caps, &self.pairs, &self.history, &new_pairs);
         } else {

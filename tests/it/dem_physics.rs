@@ -344,6 +344,16 @@ fn lattice_site(k: usize, side: usize, spacing_m: f64, z0_m: f64, dz_m: f64) -> 
 }
 
 fn little_pile(threads: usize, skin: f64, law: ContactLaw, steps: usize) -> Sim {
+    little_pile_with(threads, skin, law, steps, true)
+}
+
+fn little_pile_with(
+    threads: usize,
+    skin: f64,
+    law: ContactLaw,
+    steps: usize,
+    partial_refresh: bool,
+) -> Sim {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -363,6 +373,7 @@ fn little_pile(threads: usize, skin: f64, law: ContactLaw, steps: usize) -> Sim 
         let mut p = params(law, dt, 9.81, Integrator::Verlet);
         p.skin_m = skin;
         let mut sim = Sim::new(p, vec![t, s], walls).unwrap();
+        sim.set_partial_refresh(partial_refresh);
         for k in 0..300 {
             let x = lattice_site(k, 5, 0.035, 0.018, 0.035);
             sim.add_body(
@@ -412,6 +423,34 @@ fn results_do_not_depend_on_threads_or_neighbour_list_rebuilds() {
     assert_ne!(a.neighbor_builds(), c.neighbor_builds());
     assert!(same_bits(&a, &b), "1 vs 2 threads differ");
     assert!(same_bits(&a, &c), "skin 1 vs 3 mm differ");
+}
+
+#[test]
+fn partial_list_refreshes_give_the_whole_rebuilds_bits() {
+    // The same pile with every rebuild whole, and with refreshes of only the capsules that
+    // moved (NeighborList::refresh): bit for bit, on 2 threads and with a wide skin too; the
+    // refreshes must have happened for this to test anything.
+    let law = ContactLaw::SPEC_POUR;
+    for (threads, skin) in [(1, 1e-3), (2, 3e-3)] {
+        let whole = little_pile_with(threads, skin, law, 20000, false);
+        let part = little_pile_with(threads, skin, law, 20000, true);
+        assert!(
+            whole.last.pair_contacts > 50,
+            "the pile must be touching: {}",
+            whole.last.pair_contacts
+        );
+        assert_eq!(whole.neighbor_refreshes(), 0);
+        assert!(
+            part.neighbor_refreshes() * 4 > part.neighbor_builds(),
+            "skin {skin}: only {} of {} builds were refreshes",
+            part.neighbor_refreshes(),
+            part.neighbor_builds()
+        );
+        assert!(
+            same_bits(&whole, &part),
+            "skin {skin}: refreshes change the bits"
+        );
+    }
 }
 
 #[test]

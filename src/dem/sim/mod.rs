@@ -188,6 +188,14 @@ pub struct Sim {
     bstats: Vec<BodyChunkStats>,
     pub(crate) wall_hist: Vec<Vec3>,
     need_rebuild: bool,
+    /// The next rebuild must be whole (bodies added, a state restored, asked for); otherwise
+    /// only the capsules that moved past a quarter of the skin are refreshed
+    /// ([`NeighborList::refresh`]).
+    full_rebuild: bool,
+    partial_refresh: bool,
+    /// Rebuild scratch, per capsule: to be refreshed; distance gone since listed, m.
+    moved: Vec<bool>,
+    slack: Vec<f64>,
     pub features: Features,
     pub(crate) time_s: f64,
     pub(crate) steps: u64,
@@ -279,6 +287,10 @@ impl Sim {
             bstats: Vec::new(),
             wall_hist: Vec::new(),
             need_rebuild: true,
+            full_rebuild: true,
+            partial_refresh: true,
+            moved: Vec::new(),
+            slack: Vec::new(),
             features,
             time_s: 0.0,
             steps: 0,
@@ -321,6 +333,17 @@ impl Sim {
 
     pub fn neighbor_builds(&self) -> u64 {
         self.nl.builds
+    }
+
+    /// How many of [`Sim::neighbor_builds`] refreshed only the capsules that had moved.
+    pub fn neighbor_refreshes(&self) -> u64 {
+        self.nl.refreshes
+    }
+
+    /// Partial list refreshes on (the default) or off (every rebuild whole): the same bits
+    /// either way; off is for tests and benchmarks.
+    pub fn set_partial_refresh(&mut self, on: bool) {
+        self.partial_refresh = on;
     }
 
     pub fn energy_in_j(&self) -> f64 {
@@ -569,6 +592,7 @@ impl Sim {
             idx as u32,
         );
         self.need_rebuild = true;
+        self.full_rebuild = true;
         Ok(idx)
     }
 
@@ -642,13 +666,45 @@ impl Sim {
         // The frozen forces of sleeping pairs live in the pair slots: they move with their
         // pairs (every other slot is rewritten by the next pair pass before it is read).
         let old_pairs = self.sleep.is_some().then(|| self.nl.pairs.clone());
-        self.nl
-            .rebuild(&self.caps, self.kin.len(), skin, keep, PAIR_CHUNK);
+        // Who is refreshed: everyone past a quarter of the skin since listed (the one past half
+        // that triggered this and those about to, so that refreshes come in batches), and how
+        // far the others went (under a quarter of the skin).
+        let refresh_from = 0.25 * skin;
+        self.moved.clear();
+        self.slack.clear();
+        for (c, r) in self.caps.iter().zip(&self.cap_ref) {
+            let d = (c.a - r[0]).norm().max((c.b - r[1]).norm());
+            let live = c.radius > 0.0;
+            self.moved.push(live && d > refresh_from);
+            self.slack.push(if live { d } else { 0.0 });
+        }
+        let movers = self.moved.iter().filter(|&&m| m).count();
+        // A refresh walks the movers only; past a quarter of the capsules a whole rebuild,
+        // which also resets everyone's reference, costs no more.
+        if self.full_rebuild || !self.partial_refresh || movers * 4 > self.caps.len() {
+            self.nl
+                .rebuild(&self.caps, self.kin.len(), skin, keep, PAIR_CHUNK);
+            for (r, c) in self.cap_ref.iter_mut().zip(&self.caps) {
+                *r = [c.a, c.b];
+            }
+        } else {
+            self.nl.refresh(
+                &self.caps,
+                self.kin.len(),
+                skin,
+                keep,
+                PAIR_CHUNK,
+                &self.moved,
+                &self.slack,
+            );
+            for ((r, c), &m) in self.cap_ref.iter_mut().zip(&self.caps).zip(&self.moved) {
+                if m {
+                    *r = [c.a, c.b];
+                }
+            }
+        }
         if let Some(old) = old_pairs {
             self.out = carry_by_pair(&self.caps, &old, &self.out, &self.nl.pairs);
-        }
-        for (r, c) in self.cap_ref.iter_mut().zip(&self.caps) {
-            *r = [c.a, c.b];
         }
         let p = self.nl.pairs.len();
         self.out.resize(p, PairOut::default());
@@ -662,11 +718,13 @@ impl Sim {
             BodyChunkStats::default(),
         );
         self.need_rebuild = false;
+        self.full_rebuild = false;
     }
 
     /// Forces a neighbour-list rebuild before the next step.
     pub fn request_rebuild(&mut self) {
         self.need_rebuild = true;
+        self.full_rebuild = true;
     }
 
     /// Bytes held by the simulation's arrays (capacity), for the memory report.

@@ -90,6 +90,7 @@ impl Sim {
         sim.max_overlap_run = s.max_overlap_run;
         sim.last = s.last;
         sim.need_rebuild = true;
+        sim.full_rebuild = true;
         Ok(sim)
     }
 }
