@@ -224,9 +224,10 @@ impl NeighborList {
         self.install(caps, n_bodies, new_pairs, keep_history, chunk_pairs);
     }
 
-    /// Refreshes only the pairs of the capsules that moved (`moved[c]`: more than `skin/2`
-    /// since their last listing), keeping every other listed pair. `slack[c]` is how far a
-    /// capsule that did not move has gone since its own last listing (< skin/2). A pair of a
+    /// Refreshes only the pairs of the capsules marked `moved` (at least every capsule that
+    /// went more than `skin/2` since its last listing; the caller adds those past a quarter of
+    /// the skin), keeping every other listed pair. `slack[c]` is how far an unmarked capsule
+    /// has gone since its own last listing, which must be under `skin/2`. A pair of a
     /// moved capsule `i` with a capsule `j` is listed when its gap is below
     /// `skin + slack[j]`: `j` may go on for up to `skin/2` from its own reference before it
     /// is refreshed in turn, that is up to `skin/2 + slack[j]` from where it is now, and `i`
