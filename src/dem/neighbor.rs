@@ -247,7 +247,13 @@ impl NeighborList {
     ) {
         self.builds += 1;
         self.refreshes += 1;
-        let max_slack = slack.iter().fold(0.0f64, |a, &b| a.max(b));
+        // Only unmarked partners widen a moved capsule's reach, so only their slack sizes the
+        // cells (a marked capsule may have gone far: a coarser grid would cost, not help).
+        let max_slack = slack
+            .iter()
+            .zip(moved)
+            .filter(|&(_, &m)| !m)
+            .fold(0.0f64, |a, (&b, _)| a.max(b));
         let movers: Vec<usize> = (0..caps.len())
             .filter(|&c| moved[c] && caps[c].radius > 0.0)
             .collect();
@@ -456,5 +462,50 @@ impl NeighborList {
             + (self.start.capacity() + self.entries.capacity() + self.chunks.capacity()) * 4
             + (self.cell_of.capacity() + self.cell_start.capacity() + self.cell_items.capacity())
                 * 4
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere(x: f64, y: f64, body: u32) -> CapsuleWorld {
+        let p = Vec3::new(x, y, 0.0);
+        CapsuleWorld {
+            a: p,
+            b: p,
+            radius: 1.0,
+            body,
+            point: true,
+        }
+    }
+
+    #[test]
+    fn a_refresh_lists_a_partner_that_can_still_come_back() {
+        // Spheres of radius 1, skin 1. Listed at x = 0 and x = 3 (gap 1 = skin: not listed).
+        // Sphere 1 drifts 0.24 away (under a quarter of the skin: not refreshed, slack 0.24);
+        // sphere 0 moves 0.585 sideways (past half the skin: refreshed); their gap is then 1.089,
+        // above the skin. Afterwards each may go just under half the skin from its reference
+        // without a rebuild (sphere 1 back to x = 2.51, sphere 0 0.49 towards it), and then they
+        // overlap: the refresh must have listed them, which only the slack term does.
+        let skin = 1.0;
+        let mut caps = vec![sphere(0.0, 0.0, 0), sphere(3.0, 0.0, 1)];
+        let mut nl = NeighborList::default();
+        nl.rebuild(&caps, 2, skin, false, 64);
+        assert!(nl.pairs.is_empty());
+        let ref1 = caps[1].a;
+        caps[1] = sphere(3.24, 0.0, 1);
+        caps[0] = sphere(0.2, 0.55, 0);
+        let slack = [0.0, (caps[1].a - ref1).norm()];
+        let gap = (caps[1].a - caps[0].a).norm() - 2.0;
+        assert!(gap > skin && gap < skin + slack[1], "gap {gap}");
+        nl.refresh(&caps, 2, skin, false, 64, &[true, false], &slack);
+        // The motion the rebuild rule still allows, and the overlap it reaches.
+        let ref0 = caps[0].a;
+        let p1 = Vec3::new(2.51, 0.0, 0.0);
+        let p0 = ref0 + (p1 - ref0).normalize() * 0.49;
+        assert!((p1 - ref1).norm() < 0.5 * skin && (p0 - ref0).norm() < 0.5 * skin);
+        assert!((p1 - p0).norm() < 2.0, "the two must come to touch");
+        assert_eq!(nl.pairs, vec![(0, 1)]);
     }
 }

@@ -672,13 +672,17 @@ impl Sim {
         let refresh_from = 0.25 * skin;
         self.moved.clear();
         self.slack.clear();
-        for (c, r) in self.caps.iter().zip(&self.cap_ref) {
-            let d = (c.a - r[0]).norm().max((c.b - r[1]).norm());
-            let live = c.radius > 0.0;
-            self.moved.push(live && d > refresh_from);
-            self.slack.push(if live { d } else { 0.0 });
+        let mut movers = 0;
+        if !self.full_rebuild && self.partial_refresh {
+            for (c, r) in self.caps.iter().zip(&self.cap_ref) {
+                let d = (c.a - r[0]).norm().max((c.b - r[1]).norm());
+                let live = c.radius > 0.0;
+                let m = live && d > refresh_from;
+                movers += usize::from(m);
+                self.moved.push(m);
+                self.slack.push(if live { d } else { 0.0 });
+            }
         }
-        let movers = self.moved.iter().filter(|&&m| m).count();
         // A refresh walks the movers only; past a quarter of the capsules a whole rebuild,
         // which also resets everyone's reference, costs no more.
         if self.full_rebuild || !self.partial_refresh || movers * 4 > self.caps.len() {
@@ -734,6 +738,8 @@ impl Sim {
             + self.bodies.capacity() * size_of::<BodyState>()
             + self.caps.capacity() * size_of::<CapsuleWorld>()
             + self.cap_ref.capacity() * size_of::<[Vec3; 2]>()
+            + self.moved.capacity()
+            + self.slack.capacity() * size_of::<f64>()
             + self.out.capacity() * size_of::<PairOut>()
             + self.live.capacity()
             + self.wall_hist.capacity() * size_of::<Vec3>()
