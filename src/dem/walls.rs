@@ -18,6 +18,10 @@ use super::sim::Kin;
 use super::sim::merge::{Candidate, MergeScratch, resolve};
 use serde::{Deserialize, Serialize};
 
+/// Slack of [`Wall::clear_of`], m: far above the rounding of a body's placed cap centres
+/// (~1e-15 m in a scene of metres) and far below any contact's overlap.
+pub const WALL_CLEAR_MARGIN_M: f64 = 1e-9;
+
 /// A wall. Units: m, m/s.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Wall {
@@ -61,6 +65,28 @@ impl Wall {
                 velocity_m_per_s, ..
             } => *velocity_m_per_s,
             Wall::Cylinder { .. } => Vec3::zeros(),
+        }
+    }
+
+    /// True when no sphere of radius `r` centred within `reach_m − r` of `center` can touch
+    /// this wall, i.e. when a body whose bounding radius is `reach_m` has no hit: its every cap
+    /// centre `p` has `|p − center| + r ≤ reach_m`. [`WALL_CLEAR_MARGIN_M`] absorbs rounding, so
+    /// the answer is conservative: true only where [`Wall::hits`] would find nothing.
+    #[inline]
+    pub fn clear_of(&self, center: &Vec3, reach_m: f64) -> bool {
+        match *self {
+            Wall::Plane {
+                point_m, normal, ..
+            } => (center - point_m).dot(&normal) >= reach_m + WALL_CLEAR_MARGIN_M,
+            Wall::Cylinder {
+                center_x_m,
+                center_y_m,
+                radius_m,
+            } => {
+                let (x, y) = (center.x - center_x_m, center.y - center_y_m);
+                let inner = radius_m - reach_m - WALL_CLEAR_MARGIN_M;
+                inner > 0.0 && x * x + y * y <= inner * inner
+            }
         }
     }
 
@@ -411,5 +437,62 @@ mod tests {
         assert!(a.is_none() && b.is_none());
         let [a, b] = c.hits(&Vec3::new(0.0, -9.5, 0.0), &Vec3::new(0.0, -9.5, 4.0), 1.0);
         assert!((a.unwrap().into_wall + Vec3::y()).norm() < 1e-15 && b.is_some());
+    }
+
+    fn study_walls() -> [Wall; 3] {
+        [
+            Wall::Plane {
+                point_m: Vec3::zeros(),
+                normal: Vec3::z(),
+                velocity_m_per_s: Vec3::zeros(),
+            },
+            // A piston, tilted so no axis is special.
+            Wall::Plane {
+                point_m: Vec3::new(0.0, 0.0, 0.1),
+                normal: Vec3::new(0.1, -0.2, -1.0).normalize(),
+                velocity_m_per_s: Vec3::zeros(),
+            },
+            Wall::Cylinder {
+                center_x_m: 0.01,
+                center_y_m: -0.02,
+                radius_m: 0.05,
+            },
+        ]
+    }
+
+    proptest::proptest! {
+        /// `clear_of` may only say "clear" where no cap of the body can touch: any cap centre
+        /// within `reach − r` of the body's centre misses the wall.
+        #[test]
+        fn a_clear_body_has_no_hit(
+            cx in -0.06f64..0.06, cy in -0.06f64..0.06, cz in -0.01f64..0.11,
+            dx in -1.0f64..1.0, dy in -1.0f64..1.0, dz in -1.0f64..1.0,
+            len in 0.0f64..0.02, r in 0.0005f64..0.005, spare in 0.0f64..0.005,
+        ) {
+            let c = Vec3::new(cx, cy, cz);
+            let d = Vec3::new(dx, dy, dz);
+            let d = if d.norm() > 1e-6 { d.normalize() * len } else { Vec3::zeros() };
+            for wall in study_walls() {
+                if wall.clear_of(&c, len + r + spare) {
+                    proptest::prop_assert!(wall.point_hit(&(c + d), r).is_none());
+                }
+            }
+        }
+    }
+
+    /// The bound is tight: a cap reaching into the wall by a micrometre is never clear, one a
+    /// micrometre short of it is.
+    #[test]
+    fn clear_of_is_tight() {
+        let [floor, _, cyl] = study_walls();
+        let reach = 0.015;
+        assert!(!floor.clear_of(&Vec3::new(0.0, 0.0, reach - 1e-6), reach));
+        assert!(floor.clear_of(&Vec3::new(0.0, 0.0, reach + 1e-6), reach));
+        // The cylinder's axis is at (0.01, -0.02); its wall 0.05 from it.
+        let at = |rho: f64| Vec3::new(0.01 + rho, -0.02, 0.3);
+        assert!(!cyl.clear_of(&at(0.05 - reach + 1e-6), reach));
+        assert!(cyl.clear_of(&at(0.05 - reach - 1e-6), reach));
+        // A body wider than the cylinder is never clear of it.
+        assert!(!cyl.clear_of(&at(0.0), 0.06));
     }
 }

@@ -402,6 +402,16 @@ impl BodyCtx<'_> {
                     ) {
                         add!(w, wall, c);
                     }
+                } else if wall.clear_of(&kb.x, r_bound) {
+                    // Out of the wall's reach: no cap can touch it (most bodies, most steps).
+                    // What the full check would leave: every cap's spring at this wall reset.
+                    if self.wall_fric {
+                        for slot in 0..nc {
+                            let i = (slot * nw + w) * 2;
+                            body_hist[i] = Vec3::zeros();
+                            body_hist[i + 1] = Vec3::zeros();
+                        }
+                    }
                 } else {
                     body_wall_contacts(
                         body_caps,
