@@ -1,9 +1,15 @@
 //! The trajectory of the first bodies of a validation's pour, every 10 steps, to compare
 //! aggfab's DEM with a LAMMPS run of the same deck step by step (docs/lammps.md, "Where the
 //! porosity bias comes from"): `cargo run --release --example one_body_probe -- COUNT K PROFILE
-//! SEED` prints `t x y z vx vy vz wx wy wz` of body 0 (SI, world frame), as the deck's
-//! `fix print` of `xcm`, `vcm` and `omega` of the group does. K = 0 runs the capsule body, K ≥ 2
-//! the deck's K glued spheres per capsule at the deck's step (merging as the profile says).
+//! SEED [EVERY [DT [all]]]` prints `t x y z vx vy vz wx wy wz step v½x v½y v½z Lx Ly Lz i` of
+//! body i = 0 (`all`: of every body, one row each; SI, world frame) every EVERY steps (default
+//! 10), as the deck's `fix print` of `xcm`, `vcm` and `omega` of the group does. The half-step
+//! velocity and the angular momentum give the body's force and torque (`m·Δv½/dt`, `ΔL/dt`
+//! between rows of EVERY = 1), to compare with `compute rigid/local ... fx fy fz tqx tqy tqz`
+//! (docs/lammps.md, "The single impact, force by force"). DT replaces the step (s), for the
+//! decks of a profile with `[time] dt_s` at `--fidelity paper`. K = 0 runs the capsule body,
+//! K ≥ 2 the deck's K glued spheres per capsule at the deck's step (merging as the profile
+//! says).
 //! The LAMMPS side: write the deck (`aggfab validate ... --count COUNT --lammps-deck d`) and add
 //! after its first `thermo_modify` line
 //!
@@ -34,6 +40,7 @@ fn main() {
     let count: usize = a[1].parse().unwrap();
     let k: usize = a[2].parse().unwrap();
     let seed: u64 = a[4].parse().unwrap();
+    let every: u64 = a.get(5).map_or(10, |e| e.parse().unwrap());
     let shape = geometry::resolve(
         ShapeKind::Tetrapod,
         &ShapeRequest {
@@ -62,18 +69,28 @@ fn main() {
     if k >= 2 {
         glue_prepared(&mut p, SpheresPerCapsule::Fixed(k)).unwrap();
     }
+    if let Some(dt) = a.get(6) {
+        p.cfg.time.dt_s = Some(dt.parse().unwrap());
+    }
+    let all = a.get(7).is_some_and(|w| w == "all");
     let spec = BodySpec::single(p.template.clone(), p.count);
     in_pool(Some(1), |_| {
         let mut run = SceneRun::new(&p.cfg, &spec, seed, Fidelity::Fast).unwrap();
         loop {
-            if run.sim.n_bodies() > 0 {
+            let shown = if all {
+                run.sim.n_bodies()
+            } else {
+                run.sim.n_bodies().min(1)
+            };
+            for i in 0..shown {
                 let (x, v, w) = (
-                    run.sim.position(0),
-                    run.sim.velocity(0),
-                    run.sim.angular_velocity(0),
+                    run.sim.position(i),
+                    run.sim.velocity(i),
+                    run.sim.angular_velocity(i),
                 );
+                let b = run.sim.body_state(i);
                 println!(
-                    "{:.9} {} {} {} {} {} {} {} {} {}",
+                    "{:.9} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {i}",
                     run.sim.time_s(),
                     x.x,
                     x.y,
@@ -83,10 +100,17 @@ fn main() {
                     v.z,
                     w.x,
                     w.y,
-                    w.z
+                    w.z,
+                    run.sim.steps(),
+                    b.v_half.x,
+                    b.v_half.y,
+                    b.v_half.z,
+                    b.l.x,
+                    b.l.y,
+                    b.l.z
                 );
             }
-            if run.run(&mut RunOptions::default(), Some(10)).unwrap() {
+            if run.run(&mut RunOptions::default(), Some(every)).unwrap() {
                 break;
             }
         }

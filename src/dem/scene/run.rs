@@ -209,8 +209,16 @@ impl SceneRun {
         sim.set_sleep(cfg.sleep.params(fidelity));
         let mut warnings = Vec::new();
         if ts.dt_s > ts.tcol_s / 20.0 * (1.0 + 1e-9) {
+            // Measured (docs/dem.md, "Tetrapods are not spheres here"): at tcol/10 a tip's
+            // dashpot spans ~3 steps and 500 tetrapods pack 0.02 denser in the core than at
+            // tcol/20 or paper, where spheres move by 0.002.
+            let clusters = if spec.templates.iter().any(|t| !t.sphere) {
+                "; for bodies of several capsules the core porosity comes out ~0.02 low (500 tetrapods: trimmed 0.665 at tcol/10, 0.685 at tcol/20, 0.688 at paper): use --fidelity standard or paper for a porosity to quote"
+            } else {
+                ""
+            };
             warnings.push(format!(
-                "dt {:.3e} s is above SPEC's tcol/20 = {:.3e} s: stable, but less accurate than the study's setting",
+                "dt {:.3e} s is above SPEC's tcol/20 = {:.3e} s: stable, but less accurate than the study's setting{clusters}",
                 ts.dt_s,
                 ts.tcol_s / 20.0
             ));
