@@ -213,7 +213,7 @@ impl SceneRun {
             // dashpot spans ~3 steps and 500 tetrapods pack 0.02 denser in the core than at
             // tcol/20 or paper, where spheres move by 0.002.
             let clusters = if spec.templates.iter().any(|t| !t.sphere) {
-                "; for bodies of several capsules the core porosity comes out ~0.02 low (500 tetrapods: trimmed 0.665 at tcol/10, 0.685 at tcol/20, 0.688 at paper): use --fidelity standard or paper for a porosity to quote"
+                "; for bodies of several capsules the core porosity can come out ~0.02 low (measured on 500 of the study's tetrapods: trimmed 0.665 at tcol/10, 0.685 at tcol/20, 0.688 at paper): use --fidelity standard or paper for a porosity to quote"
             } else {
                 ""
             };
