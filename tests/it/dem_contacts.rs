@@ -292,3 +292,108 @@ fn with_merging_off_every_capsule_contact_is_a_spring_of_its_own() {
         assert!((fz / (mg / 3.0) - 1.0).abs() < 1e-6, "{fz} N against m·g/3");
     }
 }
+
+/// A sphere on a "peanut" (two overlapping cap spheres of one body, radius `r`, centres
+/// 1.2 r apart): the sphere (same radius) at `x_over_r` × r along the peanut from its waist,
+/// its centre 1.99 r from both lobe centres at the waist. Returns the contact records, the
+/// lobe centres and the sphere's centre, m.
+fn peanut_contacts(x_over_r: f64) -> (Vec<aggfab::dem::ContactRecord>, [Vec3; 2], Vec3) {
+    use aggfab::geometry::Capsule;
+    static TEMPLATES: std::sync::OnceLock<Vec<BodyTemplate>> = std::sync::OnceLock::new();
+    let r_mm = 3.0;
+    let templates = TEMPLATES.get_or_init(|| {
+        let lobe = |x: f64| Capsule::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x, 0.0, 0.0), r_mm);
+        let peanut = BodyTemplate::from_capsules(
+            "peanut",
+            &[lobe(-0.6 * r_mm), lobe(0.6 * r_mm)],
+            1000.0,
+            Resolution::Standard,
+        )
+        .unwrap();
+        vec![peanut, template(ShapeKind::Sphere, 1.0, 2.0 * r_mm)]
+    });
+    let mut sim = Sim::new(
+        params(ContactLaw::SPEC_COMPRESS, 1e-7, 0.0),
+        templates.clone(),
+        vec![],
+    )
+    .unwrap();
+    sim.add_body(
+        0,
+        1.0,
+        Vec3::zeros(),
+        Quat::IDENTITY,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    )
+    .unwrap();
+    // The lobes in the world (the template may have turned them into its principal frame).
+    let caps = sim.body_capsules(0);
+    let lobes = [caps[0].a, caps[1].a];
+    let along = (lobes[1] - lobes[0]).normalize();
+    let up = if along.z.abs() < 0.9 {
+        along.cross(&Vec3::z()).cross(&along).normalize()
+    } else {
+        along.cross(&Vec3::x()).normalize()
+    };
+    let r = r_mm * 1e-3;
+    let mid = (lobes[0] + lobes[1]) * 0.5;
+    let h = ((1.99 * r).powi(2) - (0.6 * r).powi(2)).sqrt();
+    let at = mid + along * (x_over_r * r) + up * h;
+    sim.add_body(1, 1.0, at, Quat::IDENTITY, Vec3::zeros(), Vec3::zeros())
+        .unwrap();
+    sim.step().unwrap();
+    (sim.contacts(), lobes, at)
+}
+
+#[test]
+fn a_sphere_in_the_crease_of_two_caps_feels_a_force_that_turns_smoothly() {
+    // Two overlapping caps of one body leave a crease at their waist; a sphere in it touches
+    // both (normals 35° apart, points 0.6 r apart: one physical contact). Deepest-wins alone
+    // turned the force by 35° between two positions 1e-4 r apart across the tie, and a body
+    // pressed into such a crease rattled step to step without end (a loaded bed of AR 1.1
+    // tetrapods never came to rest, docs/dem.md). Members in the blend band share the
+    // normal. Expected: continuity (the largest turn between neighbouring positions far
+    // under the 35° jump), the bisector at the tie, and the deepest member's own normal
+    // (lobe centre to sphere centre) outside the band.
+    let normal_at = |x: f64| {
+        let (c, lobes, at) = peanut_contacts(x);
+        assert_eq!(c.len(), 1, "one physical contact at x = {x} r: {c:?}");
+        (c[0].normal, lobes, at)
+    };
+    // ±0.01 r in steps of 1e-4 r: the band is |x| < ~0.004 r here.
+    let normals: Vec<Vec3> = (-100..=100).map(|i| normal_at(i as f64 * 1e-4).0).collect();
+    let worst = normals
+        .windows(2)
+        .map(|w| w[0].dot(&w[1]).clamp(-1.0, 1.0).acos().to_degrees())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 3.0,
+        "the normal turned by {worst}° between neighbours"
+    );
+    let spread = normals[0]
+        .dot(&normals[200])
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    assert!(
+        spread > 30.0,
+        "the sweep crosses the blend band ({spread}°)"
+    );
+    // At the tie: the bisector of the two lobes' normals.
+    let (tie, lobes, at) = normal_at(0.0);
+    let bisector = ((at - lobes[0]).normalize() + (at - lobes[1]).normalize()).normalize();
+    assert!(
+        tie.dot(&bisector) > 1.0 - 1e-9,
+        "{tie:?} against {bisector:?}"
+    );
+    // 0.2 r along, the nearer lobe alone is within reach: its exact normal.
+    let (far, lobes, at) = normal_at(0.2);
+    let near = if (at - lobes[0]).norm() < (at - lobes[1]).norm() {
+        lobes[0]
+    } else {
+        lobes[1]
+    };
+    let own = (at - near).normalize();
+    assert!(far.dot(&own) > 1.0 - 1e-12, "{far:?} against {own:?}");
+}

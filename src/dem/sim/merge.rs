@@ -30,6 +30,59 @@ pub const MERGE_DISTANCE_RADII: f64 = 1.0;
 /// Largest angle between the normals of capsule contacts that are one physical contact, °.
 pub const MERGE_ANGLE_DEG: f64 = 45.0;
 
+/// Members of a physical contact at least this close to the deepest one's overlap (as a
+/// fraction of it) share the contact's normal and point: the weight of a member rises
+/// smoothly from 0 at `1 − MERGE_BLEND_FRACTION` of the deepest overlap to 1 at a tie.
+///
+/// Why: where two capsules of a body overlap, the union's surface has a crease, and the
+/// deepest-wins normal jumps across it (10° and more between the members of a near-sphere of
+/// four short capsules). A body pressed into the crease then sees its force turn every step
+/// as the lead passes back and forth: a step-to-step oscillation that no time step resolves
+/// (the jump is a kink in the force field), that the kinetic energy of the mean velocity
+/// hides, and that kept the unbalanced force of a loaded bed of AR 1.1 tetrapods at 3–5 %
+/// for as long as it ran (docs/dem.md, "The crease"). Blending makes the force continuous
+/// across the crease; the overlap (and so the force magnitude) stays the deepest member's.
+pub const MERGE_BLEND_FRACTION: f64 = 0.25;
+
+/// The weight of a member of overlap `overlap` in a physical contact whose deepest member
+/// overlaps `deepest` (0 below the blend band, 1 at a tie, smoothstep between).
+#[inline]
+pub fn blend_weight(overlap: f64, deepest: f64) -> f64 {
+    if deepest <= 0.0 {
+        return 0.0;
+    }
+    let u =
+        ((overlap / deepest - (1.0 - MERGE_BLEND_FRACTION)) / MERGE_BLEND_FRACTION).clamp(0.0, 1.0);
+    u * u * (3.0 - 2.0 * u)
+}
+
+/// The normal and point of the physical contact carried by candidate `w`: the weighted mean
+/// of its members' ([`blend_weight`]), or `None` when no other member is in the blend band
+/// (then the deepest member's own geometry is exact and is kept as it is).
+pub fn blended(cands: &[Candidate], winner_of: &[usize], w: usize) -> Option<(Vec3, Vec3)> {
+    let deepest = cands[w].overlap;
+    let mut any = false;
+    let (mut n, mut p, mut sum) = (cands[w].normal, cands[w].point, 1.0);
+    for (c, cand) in cands.iter().enumerate() {
+        if c == w || winner_of[c] != w {
+            continue;
+        }
+        let k = blend_weight(cand.overlap, deepest);
+        if k > 0.0 {
+            any = true;
+            n += cand.normal * k;
+            p += cand.point * k;
+            sum += k;
+        }
+    }
+    if !any {
+        return None;
+    }
+    let nn = n.norm();
+    // Opposed normals cannot share a contact (the merge angle is 45°), so nn > 0.
+    Some((if nn > 0.0 { n / nn } else { cands[w].normal }, p / sum))
+}
+
 /// A capsule-level contact as the merge rule sees it.
 #[derive(Clone, Copy, Debug)]
 pub struct Candidate {
@@ -109,6 +162,51 @@ mod tests {
         resolve(&c, &mut w, &mut MergeScratch::default());
         // The first of the two equally deep wins (ties by index).
         assert_eq!(w, vec![1, 1, 1, 1]);
+    }
+
+    #[test]
+    fn the_blend_weight_rises_smoothly_from_the_band_edge_to_a_tie() {
+        // Smoothstep over [1 − MERGE_BLEND_FRACTION, 1] of the deepest overlap.
+        let edge = 1.0 - MERGE_BLEND_FRACTION;
+        assert_eq!(blend_weight(0.5 * edge, 1.0), 0.0);
+        assert_eq!(blend_weight(edge, 1.0), 0.0);
+        assert_eq!(blend_weight(1.0, 1.0), 1.0);
+        assert!((blend_weight(1.0 - 0.5 * MERGE_BLEND_FRACTION, 1.0) - 0.5).abs() < 1e-12);
+        // Scale-free and monotone.
+        let mut last = 0.0;
+        for i in 0..=100 {
+            let r = edge + MERGE_BLEND_FRACTION * i as f64 / 100.0;
+            let w = blend_weight(r * 3e-5, 3e-5);
+            assert!(w >= last && w <= 1.0);
+            last = w;
+        }
+    }
+
+    #[test]
+    fn a_lone_deepest_keeps_its_geometry_and_a_tie_takes_the_bisector() {
+        let n0 = Vec3::new(0.3f64.sin(), 0.0, 0.3f64.cos());
+        let n1 = Vec3::new(-(0.3f64.sin()), 0.0, 0.3f64.cos());
+        let (p0, p1) = (Vec3::new(0.2, 0.0, 0.0), Vec3::new(-0.2, 0.0, 0.0));
+        // One member far out of the band: no blend.
+        let c = vec![cand(0.1, n0, p0), cand(0.05, n1, p1)];
+        let mut w = vec![0; 2];
+        resolve(&c, &mut w, &mut MergeScratch::default());
+        assert_eq!(w, vec![0, 0]);
+        assert!(blended(&c, &w, 0).is_none());
+        // A tie: the bisector and the midpoint.
+        let c = vec![cand(0.1, n0, p0), cand(0.1, n1, p1)];
+        resolve(&c, &mut w, &mut MergeScratch::default());
+        let (n, p) = blended(&c, &w, 0).expect("a tie blends");
+        assert!(
+            (n - Vec3::z()).norm() < 1e-12 && p.norm() < 1e-12,
+            "{n:?} {p:?}"
+        );
+        // A member of another physical contact never enters the blend.
+        let far = cand(0.1, n1, Vec3::new(5.0, 0.0, 0.0));
+        let c = vec![cand(0.1, n0, p0), far];
+        resolve(&c, &mut w, &mut MergeScratch::default());
+        assert_eq!(w, vec![0, 1]);
+        assert!(blended(&c, &w, 0).is_none() && blended(&c, &w, 1).is_none());
     }
 
     #[test]

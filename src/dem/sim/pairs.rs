@@ -9,7 +9,7 @@
 //! its deepest member with the group's shared tangential spring. Each item writes only its own
 //! slots, so the pass is bit-identical for any thread count.
 
-use super::merge::{Candidate, MergeScratch, resolve};
+use super::merge::{Candidate, MergeScratch, blended, resolve};
 use super::{Kin, Sim};
 use crate::dem::Vec3;
 use crate::dem::law::{LawCoefficients, tangential_force};
@@ -454,7 +454,13 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         }
         let (i, j) = pc[mw];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
-        let geometry = s.geometry[mw].expect("a candidate has geometry");
+        let mut geometry = s.geometry[mw].expect("a candidate has geometry");
+        if coef.merge {
+            if let Some((normal, point)) = blended(&s.cands, &s.winner_of, w) {
+                geometry.normal = normal;
+                geometry.point = point;
+            }
+        }
         let (ratio, elastic) =
             pair_force::<FRIC, ROT>(&geometry, ci, cj, ki, kj, coef, dt, &mut h, &mut oc[mw]);
         if FRIC {
