@@ -24,6 +24,19 @@ fn params(law: ContactLaw, dt: f64, g: f64) -> SimParams {
     }
 }
 
+/// Adds a body of template `template` at `x`, unturned and at rest.
+fn at_rest(sim: &mut Sim, template: usize, x: Vec3) {
+    sim.add_body(
+        template,
+        1.0,
+        x,
+        Quat::IDENTITY,
+        Vec3::zeros(),
+        Vec3::zeros(),
+    )
+    .unwrap();
+}
+
 /// The rotation taking unit `from` onto unit `to`.
 fn turn(from: Vec3, to: Vec3) -> Quat {
     let axis = from.cross(&to);
@@ -229,15 +242,7 @@ fn near_spheres_of_short_capsules_touch_once_and_arms_in_a_crotch_twice() {
         vec![],
     )
     .unwrap();
-    sim.add_body(
-        0,
-        1.0,
-        Vec3::zeros(),
-        Quat::IDENTITY,
-        Vec3::zeros(),
-        Vec3::zeros(),
-    )
-    .unwrap();
+    at_rest(&mut sim, 0, Vec3::zeros());
     sim.add_body(
         1,
         1.0,
@@ -318,15 +323,7 @@ fn peanut_contacts(x_over_r: f64) -> (Vec<aggfab::dem::ContactRecord>, [Vec3; 2]
         vec![],
     )
     .unwrap();
-    sim.add_body(
-        0,
-        1.0,
-        Vec3::zeros(),
-        Quat::IDENTITY,
-        Vec3::zeros(),
-        Vec3::zeros(),
-    )
-    .unwrap();
+    at_rest(&mut sim, 0, Vec3::zeros());
     // The lobes in the world (the template may have turned them into its principal frame).
     let caps = sim.body_capsules(0);
     let lobes = [caps[0].a, caps[1].a];
@@ -340,8 +337,7 @@ fn peanut_contacts(x_over_r: f64) -> (Vec<aggfab::dem::ContactRecord>, [Vec3; 2]
     let mid = (lobes[0] + lobes[1]) * 0.5;
     let h = ((1.99 * r).powi(2) - (0.6 * r).powi(2)).sqrt();
     let at = mid + along * (x_over_r * r) + up * h;
-    sim.add_body(1, 1.0, at, Quat::IDENTITY, Vec3::zeros(), Vec3::zeros())
-        .unwrap();
+    at_rest(&mut sim, 1, at);
     sim.step().unwrap();
     (sim.contacts(), lobes, at)
 }

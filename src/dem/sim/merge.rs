@@ -15,9 +15,12 @@
 //! wins": the deepest pair is the one whose surfaces interpenetrate where the union's surface
 //! is, the others are buried caps of the same joint), with one tangential spring that every
 //! member of the group keeps a copy of, so the spring survives when another member becomes
-//! the deepest. Contacts that are far apart or face different ways (an arm resting in the
-//! crotch between two arms of another body touches both arms: normals ~70° apart) stay
-//! separate physical contacts.
+//! the deepest. Between two bodies, members nearly as deep as the deepest (within
+//! [`MERGE_BLEND_FRACTION`]) lend it their normal and point, weighted, so that the force turns
+//! smoothly across the crease where two capsules of a body overlap ([`blended`]); a wall
+//! contact keeps its deepest cap's geometry. Contacts that are far apart or face different
+//! ways (an arm resting in the crotch between two arms of another body touches both arms:
+//! normals ~70° apart) stay separate physical contacts.
 //!
 //! The order is deterministic (depth, then the members' order in the list), so the result does
 //! not depend on threads or on when the neighbour list was built.
