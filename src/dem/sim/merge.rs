@@ -62,12 +62,15 @@ pub fn blend_weight(overlap: f64, deepest: f64) -> f64 {
 /// The normal and point of the physical contact carried by candidate `w`: the weighted mean
 /// of its members' ([`blend_weight`]), or `None` when no other member is in the blend band
 /// (then the deepest member's own geometry is exact and is kept as it is).
+#[inline]
 pub fn blended(cands: &[Candidate], winner_of: &[usize], w: usize) -> Option<(Vec3, Vec3)> {
     let deepest = cands[w].overlap;
+    // Below the band's edge a member weighs nothing: skip it before any division.
+    let edge = (1.0 - MERGE_BLEND_FRACTION) * deepest;
     let mut any = false;
     let (mut n, mut p, mut sum) = (cands[w].normal, cands[w].point, 1.0);
     for (c, cand) in cands.iter().enumerate() {
-        if c == w || winner_of[c] != w {
+        if c == w || winner_of[c] != w || cand.overlap <= edge {
             continue;
         }
         let k = blend_weight(cand.overlap, deepest);

@@ -455,7 +455,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         let (i, j) = pc[mw];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let mut geometry = s.geometry[mw].expect("a candidate has geometry");
-        if coef.merge {
+        if coef.merge && s.cands.len() > 1 {
             if let Some((normal, point)) = blended(&s.cands, &s.winner_of, w) {
                 geometry.normal = normal;
                 geometry.point = point;
