@@ -546,6 +546,19 @@ impl BodyCtx<'_> {
     }
 }
 
+/// [`CapsuleWorld::half_m`] of a template capsule at scale `s`: half its axis for a capsule no
+/// longer than its diameter (L/dp ≤ 2), else `+∞` (no bounding test: the square root costs more
+/// than the test saves there, 2 % of a pour of AR 4.5 tetrapods).
+#[inline]
+fn short_half_m(c: &crate::dem::body::BodyCapsule, s: f64) -> f64 {
+    let axis2 = (c.b_m - c.a_m).norm_squared();
+    if axis2 <= 4.0 * c.radius_m * c.radius_m {
+        0.5 * axis2.sqrt() * s
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Places a body's capsules in the world.
 #[inline]
 pub(super) fn place_capsules(
@@ -563,6 +576,7 @@ pub(super) fn place_capsules(
             radius: t.capsules[0].radius_m * s,
             body,
             point: true,
+            half_m: 0.0,
         };
         return;
     }
@@ -576,6 +590,7 @@ pub(super) fn place_capsules(
             radius: c.radius_m * s,
             body,
             point: c.a_m == c.b_m,
+            half_m: short_half_m(c, s),
         };
     }
 }

@@ -48,7 +48,8 @@ pub(super) struct PairChunkStats {
 /// Reused buffers of a group.
 #[derive(Default)]
 pub(crate) struct GroupScratch {
-    geometry: Vec<Option<SegmentContact>>,
+    /// The geometry of each candidate (indexed like `cands`).
+    geometry: Vec<SegmentContact>,
     cands: Vec<Candidate>,
     member_of: Vec<usize>,
     winner_of: Vec<usize>,
@@ -398,27 +399,28 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     s.geometry.clear();
     s.cands.clear();
     s.member_of.clear();
+    // Most listed members of a group do not touch: they only clear their slots (and drop
+    // their spring; touching ones get their group's below), and only candidates keep a
+    // geometry, indexed like `cands`.
     for (m, &(i, j)) in pc.iter().enumerate() {
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let reach = ci.radius + cj.radius;
-        let g = contact_geometry(ci, cj, ki, kj, reach);
-        if let Some(c) = &g {
-            s.cands.push(Candidate {
-                overlap: reach - c.distance,
-                normal: c.normal,
-                point: c.point,
-                radius: ci.radius.min(cj.radius),
-            });
-            s.member_of.push(m);
-        }
-        s.geometry.push(g);
         oc[m] = PairOut::default();
-    }
-    if FRIC {
-        // Members not touching drop their spring; touching ones get their group's below.
-        for (m, g) in s.geometry.iter().enumerate() {
-            if g.is_none() {
-                hc[m] = Vec3::zeros();
+        match contact_geometry(ci, cj, ki, kj, reach) {
+            Some(c) => {
+                s.cands.push(Candidate {
+                    overlap: reach - c.distance,
+                    normal: c.normal,
+                    point: c.point,
+                    radius: ci.radius.min(cj.radius),
+                });
+                s.member_of.push(m);
+                s.geometry.push(c);
+            }
+            None => {
+                if FRIC {
+                    hc[m] = Vec3::zeros();
+                }
             }
         }
     }
@@ -454,7 +456,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         }
         let (i, j) = pc[mw];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
-        let mut geometry = s.geometry[mw].expect("a candidate has geometry");
+        let mut geometry = s.geometry[w];
         if coef.merge && s.cands.len() > 1 {
             if let Some((normal, point)) = blended(&s.cands, &s.winner_of, w) {
                 geometry.normal = normal;
@@ -504,6 +506,17 @@ pub(crate) fn contact_geometry(
             parallel: false,
         })
     } else {
+        // Bounding spheres apart: the axes are at least |Δcentre| − the half lengths apart,
+        // so no contact. The margin (1e-6 of the bound, far above rounding) keeps every pair
+        // the solve would find, so the result is the solve's, bit for bit.
+        // A long capsule's half length is +∞: no test.
+        let bound = (ci.half_m + cj.half_m + reach) * (1.0 + 1e-6);
+        if bound.is_finite() {
+            let dc = (cj.a + cj.b - ci.a - ci.b) * 0.5;
+            if dc.norm_squared() >= bound * bound {
+                return None;
+            }
+        }
         segment_contact(&ci.a, &ci.b, &cj.a, &cj.b, reach, &(kj.x - ki.x))
     }
 }
@@ -550,4 +563,87 @@ pub(crate) fn pair_force<const FRIC: bool, const ROT: bool>(
         o.tj = rj.cross(&f);
     }
     (delta / (2.0 * ci.radius.min(cj.radius)), elastic)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn capsule(a: Vec3, b: Vec3, radius: f64, body: u32) -> CapsuleWorld {
+        let axis = (b - a).norm();
+        CapsuleWorld {
+            a,
+            b,
+            radius,
+            body,
+            point: a == b,
+            half_m: if axis <= 2.0 * radius {
+                0.5 * axis
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+
+    fn kin(x: Vec3) -> Kin {
+        Kin {
+            x,
+            ..Default::default()
+        }
+    }
+
+    /// The bounding-sphere test skips only pairs the closest-point solve would not list:
+    /// short capsules (AR 1.1 to 2) placed at random around the edge of reach, with the
+    /// solve called directly as the reference. Every result must be the solve's, bit for bit.
+    #[test]
+    fn the_bounding_test_of_short_capsules_changes_no_contact() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut touching, mut skipped) = (0, 0);
+        for trial in 0..20_000 {
+            let r = 0.005;
+            let mut dir = || {
+                let v = Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+                v / v.norm().max(1e-9)
+            };
+            let (u1, u2, off) = (dir(), dir(), dir());
+            // Axis lengths from 0 to the diameter: L/dp from 1 to 2.
+            let (h1, h2) = (r * rnd(), r * rnd());
+            let c1 = Vec3::new(0.1, -0.2, 0.3);
+            // Centre distances spread across the bound h1 + h2 + 2r, where a skip is tight.
+            let d = (h1 + h2 + 2.0 * r) * (0.6 + 0.5 * rnd());
+            let c2 = c1 + off * d;
+            let ci = capsule(c1 - u1 * h1, c1 + u1 * h1, r, 0);
+            let cj = capsule(c2 - u2 * h2, c2 + u2 * h2, r, 1);
+            let (ki, kj) = (kin(c1), kin(c2));
+            let reach = 2.0 * r;
+            let got = contact_geometry(&ci, &cj, &ki, &kj, reach);
+            let want = segment_contact(&ci.a, &ci.b, &cj.a, &cj.b, reach, &(kj.x - ki.x));
+            match (got, want) {
+                (None, None) => {
+                    let dc = (cj.a + cj.b - ci.a - ci.b) * 0.5;
+                    if dc.norm() >= h1 + h2 + reach {
+                        skipped += 1;
+                    }
+                }
+                (Some(g), Some(w)) => {
+                    touching += 1;
+                    assert_eq!(g.distance.to_bits(), w.distance.to_bits(), "trial {trial}");
+                    assert_eq!(g.normal, w.normal, "trial {trial}");
+                    assert_eq!(g.point, w.point, "trial {trial}");
+                }
+                (g, w) => panic!("trial {trial}: got {g:?}, the solve gives {w:?}"),
+            }
+        }
+        // Both sides of the bound were sampled.
+        assert!(
+            touching > 2_000 && skipped > 2_000,
+            "{touching} touching, {skipped} skipped"
+        );
+    }
 }

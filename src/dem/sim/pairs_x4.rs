@@ -381,6 +381,7 @@ mod tests {
                 radius: r,
                 body: b as u32,
                 point: true,
+                half_m: 0.0,
             });
             kin.push(Kin {
                 x,
