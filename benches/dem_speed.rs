@@ -67,6 +67,7 @@ fn settled_bed(t: BodyTemplate, n: usize, radius: f64, settle_s: f64) -> Sim {
         skin_m: 2e-3,
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
         merge_contacts: true,
+        dashpot_velocity: Default::default(),
     };
     let mut sim = Sim::new(p, vec![t], walls(radius)).unwrap();
     // As a scene's pour and settle run (only a piston's hold reads the unbalanced force).

@@ -49,6 +49,7 @@ fn main() {
                 skin_m: 1e-3,
                 blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
                 merge_contacts: merge,
+                dashpot_velocity: Default::default(),
             };
             let mut sim = Sim::new(p, vec![t.clone()], vec![]).unwrap();
             let mut q = || {

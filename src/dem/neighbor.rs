@@ -25,12 +25,6 @@ pub struct CapsuleWorld {
     pub body: u32,
     /// `a == b`: a sphere (fast path).
     pub point: bool,
-    /// Half the axis length `|b − a| / 2`, m (0 for a sphere), or `+∞` for a capsule longer
-    /// than its diameter. With the centre it bounds a short capsule tightly, so the pair pass
-    /// can skip the closest-point solve of a pair whose bounding spheres are apart; a long
-    /// one's bounding sphere rejects almost nothing the list has not already rejected, and
-    /// `+∞` skips the test (an upper bound, so still true).
-    pub half_m: f64,
 }
 
 fn centre(c: &CapsuleWorld) -> Vec3 {
@@ -483,7 +477,6 @@ mod tests {
             radius: 1.0,
             body,
             point: true,
-            half_m: 0.0,
         }
     }
 

@@ -43,6 +43,7 @@ fn params(law: ContactLaw, dt: f64, g: f64, integrator: Integrator) -> SimParams
         skin_m: 1e-3,
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
         merge_contacts: true,
+        dashpot_velocity: Default::default(),
     }
 }
 

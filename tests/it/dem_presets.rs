@@ -125,3 +125,35 @@ fn the_stiff_near_sphere_compresses_to_the_piston_at_every_preset() {
         );
     }
 }
+
+#[test]
+fn only_fast_takes_the_half_step_velocity_in_its_dashpots() {
+    // At fast's tcol/10 the predicted velocity's dashpots pass their stability limit
+    // (γ·dt < 1) where many contacts damp a light star: its bed under the piston never came
+    // to rest (docs/dem.md, "The dashpot's velocity"). standard and paper keep the
+    // second-order prediction, and a profile can choose either.
+    use aggfab::dem::sim::DashpotVelocity;
+    for kind in ["pour", "compress"] {
+        let text = format!("[scene]\nkind = \"{kind}\"\n");
+        let cfg = SceneConfig::parse(&text, "p", None).unwrap();
+        assert_eq!(cfg.time.dashpot_velocity, DashpotVelocity::Predicted);
+        for (f, want) in [
+            (Fidelity::Fast, DashpotVelocity::HalfStep),
+            (Fidelity::Standard, DashpotVelocity::Predicted),
+            (Fidelity::Paper, DashpotVelocity::Predicted),
+        ] {
+            assert_eq!(
+                cfg.with_preset(f).time.dashpot_velocity,
+                want,
+                "{kind} {f:?}"
+            );
+        }
+        let text =
+            format!("[scene]\nkind = \"{kind}\"\n[time]\ndashpot_velocity = \"half_step\"\n");
+        let cfg = SceneConfig::parse(&text, "p", None).unwrap();
+        assert_eq!(cfg.time.dashpot_velocity, DashpotVelocity::HalfStep);
+        let bad = format!("[scene]\nkind = \"{kind}\"\n[time]\ndashpot_velocity = \"full\"\n");
+        let e = SceneConfig::parse(&bad, "p", None).unwrap_err().to_string();
+        assert!(e.contains("dashpot_velocity") || e.contains("full"), "{e}");
+    }
+}

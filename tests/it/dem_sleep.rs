@@ -38,6 +38,7 @@ fn params(dt: f64, skin: f64) -> SimParams {
         skin_m: skin,
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
         merge_contacts: true,
+        dashpot_velocity: Default::default(),
     }
 }
 

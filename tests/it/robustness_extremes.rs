@@ -334,6 +334,7 @@ fn sim_params(law: ContactLaw, dt: f64, g: f64) -> SimParams {
         skin_m: 1e-3,
         blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
         merge_contacts: true,
+        dashpot_velocity: Default::default(),
     }
 }
 

@@ -7,6 +7,7 @@
 //! measured trade is in docs/dem.md.
 
 use super::profile::SceneConfig;
+use crate::dem::sim::DashpotVelocity;
 use crate::fidelity::Fidelity;
 
 /// An impact allowance no lattice reaches: the lattice is released whole (SPEC's protocol).
@@ -31,6 +32,10 @@ impl SceneConfig {
             Fidelity::Fast => {
                 self.time.dt_s = None;
                 self.time.tcol_steps = 10.0;
+                // At tcol/10 the predicted velocity's dashpots pass their stability limit
+                // where many contacts damp a light body (a bed of stars under the piston
+                // never came to rest): the half step is stable to twice the rate.
+                self.time.dashpot_velocity = DashpotVelocity::HalfStep;
                 // Screening keeps SPEC's whole lattice (as before the staged release): the
                 // default scene's 9.5 m lattice of sintered tetrahedra runs whole in seconds
                 // and staged many times slower; standard and paper stage tall lattices.

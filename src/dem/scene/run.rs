@@ -192,6 +192,7 @@ impl SceneRun {
             skin_m: cfg.time.skin_per_dp * dp_min,
             blowup_overlap_fraction: BLOWUP_OVERLAP_FRACTION,
             merge_contacts: cfg.contact.merge,
+            dashpot_velocity: cfg.time.dashpot_velocity,
         };
         let walls = vec![
             Wall::Plane {

@@ -8,7 +8,7 @@ use super::pairs::{PairOut, PairPassReport};
 use super::sleep::{Frozen, FrozenWalls, PairSums, SleepParams};
 use super::{BodyState, Kin, MAX_WALLS, Sim, StepReport};
 use crate::dem::Vec3;
-use crate::dem::body::BodyTemplate;
+use crate::dem::body::{BodyCapsule, BodyTemplate};
 use crate::dem::law::LawCoefficients;
 use crate::dem::neighbor::CapsuleWorld;
 use crate::dem::rotation::{Quat, free_rotation, omega_from_l};
@@ -51,6 +51,30 @@ impl Integrator {
             Integrator::Ab3 => "ab3",
         }
     }
+}
+
+/// Which velocity the forces of a Verlet step see (dashpots, the tangential spring's rate).
+///
+/// Leapfrog knows the half-step velocity `v½`; the full-step velocity is not known until the
+/// forces are. `Predicted` extrapolates it, `v½ + a·dt/2` with the last step's acceleration,
+/// which keeps the velocity-dependent forces second-order in dt; `HalfStep` takes `v½` itself
+/// (first-order in the dashpots, as LAMMPS's and LIGGGHTS's velocity Verlet does: their
+/// forces see the velocity after the first half kick, which is `v½`).
+///
+/// Why both: a dashpot of rate `γ` (force −γ·m·v) is stable under `Predicted` only while
+/// `γ·dt < 1`, under `HalfStep` while `γ·dt < 2` (the two-step recurrences of a pure
+/// dashpot: derived in docs/dem.md, "The dashpot's velocity"). Where many contacts damp a
+/// light body through long lever arms (a bed of stars under a piston), `γ·dt` of the
+/// network passes 1 at `fast`'s dt = tcol/10, and the tangential forces reversed every step
+/// without end; the half step damps them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DashpotVelocity {
+    /// `v½ + a·dt/2` (and `L½ + τ·dt/2`): second-order, stable for `γ·dt < 1`.
+    #[default]
+    Predicted,
+    /// `v½` (and `L½`): first-order in the dashpots, stable for `γ·dt < 2`.
+    HalfStep,
 }
 
 impl std::str::FromStr for Integrator {
@@ -100,6 +124,7 @@ impl Sim {
             g_norm: p.gravity_m_per_s2.norm(),
             coef: self.coef,
             integrator: p.integrator,
+            predict: p.dashpot_velocity == DashpotVelocity::Predicted,
             rot: self.features.rotation,
             wall_fric: self.features.wall_tangential_history,
             walls: &self.walls,
@@ -208,6 +233,8 @@ pub(super) struct BodyCtx<'a> {
     g_norm: f64,
     coef: LawCoefficients,
     integrator: Integrator,
+    /// The forces see the predicted full-step velocity ([`DashpotVelocity`]).
+    predict: bool,
     rot: bool,
     wall_fric: bool,
     walls: &'a [Wall],
@@ -437,17 +464,26 @@ impl BodyCtx<'_> {
                 Integrator::Verlet => {
                     // Kick–drift on the half-step velocity; the forces of the next step see the
                     // velocity predicted at the full step (v½ + a·dt/2), which keeps velocity-
-                    // dependent forces (dashpots, tangential springs) second-order.
+                    // dependent forces (dashpots, tangential springs) second-order, or the
+                    // half-step velocity itself (stabler, [`DashpotVelocity`]).
                     let v_new = bd.v_half + f * (dt / m);
                     let v_mid = (bd.v_half + v_new) * 0.5;
                     st.ke += 0.5 * m * v_mid.norm_squared();
                     bd.v_half = v_new;
                     kb.x += v_new * dt;
-                    kb.v = v_new + f * (0.5 * dt / m);
+                    kb.v = if self.predict {
+                        v_new + f * (0.5 * dt / m)
+                    } else {
+                        v_new
+                    };
                     if self.rot {
                         let l_old = bd.l;
                         bd.l += t * dt;
-                        let l_pred = bd.l + t * (0.5 * dt);
+                        let l_pred = if self.predict {
+                            bd.l + t * (0.5 * dt)
+                        } else {
+                            bd.l
+                        };
                         let lm = (l_old + bd.l) * 0.5;
                         if bd.sphere {
                             kb.w = l_pred * bd.inv_inertia.x;
@@ -546,17 +582,30 @@ impl BodyCtx<'_> {
     }
 }
 
-/// [`CapsuleWorld::half_m`] of a template capsule at scale `s`: half its axis for a capsule no
-/// longer than its diameter (L/dp ≤ 2), else `+∞` (no bounding test: the square root costs more
-/// than the test saves there, 2 % of a pour of AR 4.5 tetrapods).
-#[inline]
-fn short_half_m(c: &crate::dem::body::BodyCapsule, s: f64) -> f64 {
+/// Half the axis of a template capsule at scale `s`, m, for a capsule no longer than its
+/// diameter (L/dp ≤ 2: a near-sphere's arms), whose bounding sphere about its centre is tight
+/// enough for the pair pass to skip the closest-point solve of pairs that are apart; `+∞`
+/// (no test) for a longer one, whose bounding sphere rejects almost nothing the list has not.
+pub(crate) fn short_half_m(c: &BodyCapsule, s: f64) -> f64 {
     let axis2 = (c.b_m - c.a_m).norm_squared();
     if axis2 <= 4.0 * c.radius_m * c.radius_m {
         0.5 * axis2.sqrt() * s
     } else {
         f64::INFINITY
     }
+}
+
+/// [`short_half_m`] of each of a body's `k` capsule slots (unused slots `+∞`).
+pub(crate) fn slot_half_lengths(
+    t: &BodyTemplate,
+    scale: f64,
+    k: usize,
+) -> impl Iterator<Item = f64> + '_ {
+    (0..k).map(move |slot| {
+        t.capsules
+            .get(slot)
+            .map_or(f64::INFINITY, |c| short_half_m(c, scale))
+    })
 }
 
 /// Places a body's capsules in the world.
@@ -576,7 +625,6 @@ pub(super) fn place_capsules(
             radius: t.capsules[0].radius_m * s,
             body,
             point: true,
-            half_m: 0.0,
         };
         return;
     }
@@ -590,7 +638,6 @@ pub(super) fn place_capsules(
             radius: c.radius_m * s,
             body,
             point: c.a_m == c.b_m,
-            half_m: short_half_m(c, s),
         };
     }
 }

@@ -24,7 +24,7 @@ pub mod records;
 pub mod sleep;
 pub mod state;
 
-pub use integrate::Integrator;
+pub use integrate::{DashpotVelocity, Integrator};
 pub use pairs::PairOut;
 pub use sleep::SleepParams;
 
@@ -59,6 +59,9 @@ pub struct SimParams {
     /// LAMMPS's glued spheres have: only to compare with such engines (`[contact] merge`).
     #[serde(default = "merge_on")]
     pub merge_contacts: bool,
+    /// Which velocity the forces of a Verlet step see ([`DashpotVelocity`]).
+    #[serde(default)]
+    pub dashpot_velocity: DashpotVelocity,
 }
 
 fn merge_on() -> bool {
@@ -177,6 +180,11 @@ pub struct Sim {
     pub(crate) bodies: Vec<BodyState>,
     /// Capsule slots, `k_slots` per body.
     pub(crate) caps: Vec<CapsuleWorld>,
+    /// Per capsule slot: half its axis length for a capsule no longer than its diameter, else
+    /// `+∞` ([`integrate::short_half_m`]; constant over a run). Kept beside `caps`, not in it:
+    /// a capsule record of 64 bytes fills one cache line, and one of 72 cost a pour of long
+    /// capsules ~3 %.
+    pub(crate) cap_half_m: Vec<f64>,
     cap_ref: Vec<[Vec3; 2]>,
     pub(crate) k_slots: usize,
     pub(crate) nl: NeighborList,
@@ -278,6 +286,7 @@ impl Sim {
             kin: Vec::new(),
             bodies: Vec::new(),
             caps: Vec::new(),
+            cap_half_m: Vec::new(),
             cap_ref: Vec::new(),
             k_slots,
             nl: NeighborList::default(),
@@ -580,6 +589,11 @@ impl Sim {
         self.caps
             .resize(self.caps.len() + k, CapsuleWorld::default());
         self.cap_ref.resize(self.caps.len(), [Vec3::zeros(); 2]);
+        self.cap_half_m.extend(integrate::slot_half_lengths(
+            &self.templates[template],
+            scale,
+            k,
+        ));
         if self.features.wall_tangential_history {
             self.wall_hist
                 .resize(2 * self.caps.len() * self.walls.len(), Vec3::zeros());
@@ -737,6 +751,7 @@ impl Sim {
         self.kin.capacity() * size_of::<Kin>()
             + self.bodies.capacity() * size_of::<BodyState>()
             + self.caps.capacity() * size_of::<CapsuleWorld>()
+            + self.cap_half_m.capacity() * size_of::<f64>()
             + self.cap_ref.capacity() * size_of::<[Vec3; 2]>()
             + self.moved.capacity()
             + self.slack.capacity() * size_of::<f64>()

@@ -72,6 +72,7 @@ impl Sim {
     /// the elastic energy of their springs.
     pub(super) fn pair_pass(&mut self) -> PairPassReport {
         let caps = &self.caps;
+        let half = &self.cap_half_m;
         let kin = &self.kin;
         let coef = self.coef;
         let dt = self.params.dt_s;
@@ -116,6 +117,7 @@ impl Sim {
                         hc,
                         lc,
                         caps,
+                        half,
                         kin,
                         &coef,
                         dt,
@@ -267,6 +269,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     hc: &mut [Vec3],
     lc: &mut [u8],
     caps: &[CapsuleWorld],
+    half: &[f64],
     kin: &[Kin],
     coef: &LawCoefficients,
     dt: f64,
@@ -335,7 +338,8 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
         } else if g1 == g0 + 1 {
             let h = if FRIC { &mut hc[g0] } else { &mut dummy };
             let reach = ci.radius + cj.radius;
-            match contact_geometry(ci, cj, ki, kj, reach) {
+            let hij = (half[i as usize], half[j as usize]);
+            match contact_geometry(ci, cj, hij, ki, kj, reach) {
                 Some(geometry) => {
                     let (ratio, elastic) = pair_force::<FRIC, ROT>(
                         &geometry,
@@ -368,6 +372,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                 &mut oc[g0..g1],
                 if FRIC { &mut hc[g0..g1] } else { &mut [] },
                 caps,
+                half,
                 ki,
                 kj,
                 coef,
@@ -389,6 +394,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     oc: &mut [PairOut],
     hc: &mut [Vec3],
     caps: &[CapsuleWorld],
+    half: &[f64],
     ki: &Kin,
     kj: &Kin,
     coef: &LawCoefficients,
@@ -406,7 +412,8 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let reach = ci.radius + cj.radius;
         oc[m] = PairOut::default();
-        match contact_geometry(ci, cj, ki, kj, reach) {
+        let hij = (half[i as usize], half[j as usize]);
+        match contact_geometry(ci, cj, hij, ki, kj, reach) {
             Some(c) => {
                 s.cands.push(Candidate {
                     overlap: reach - c.distance,
@@ -482,11 +489,13 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     }
 }
 
-/// Geometry of a capsule pair (shared by the kernel and the contact records).
+/// Geometry of a capsule pair (shared by the kernel and the contact records). `half`: the two
+/// capsules' [`Sim::cap_half_m`] (`+∞`: no bounding test).
 #[inline(always)]
 pub(crate) fn contact_geometry(
     ci: &CapsuleWorld,
     cj: &CapsuleWorld,
+    half: (f64, f64),
     ki: &Kin,
     kj: &Kin,
     reach: f64,
@@ -510,7 +519,7 @@ pub(crate) fn contact_geometry(
         // so no contact. The margin (1e-6 of the bound, far above rounding) keeps every pair
         // the solve would find, so the result is the solve's, bit for bit.
         // A long capsule's half length is +∞: no test.
-        let bound = (ci.half_m + cj.half_m + reach) * (1.0 + 1e-6);
+        let bound = (half.0 + half.1 + reach) * (1.0 + 1e-6);
         if bound.is_finite() {
             let dc = (cj.a + cj.b - ci.a - ci.b) * 0.5;
             if dc.norm_squared() >= bound * bound {
@@ -569,20 +578,20 @@ pub(crate) fn pair_force<const FRIC: bool, const ROT: bool>(
 mod tests {
     use super::*;
 
-    fn capsule(a: Vec3, b: Vec3, radius: f64, body: u32) -> CapsuleWorld {
-        let axis = (b - a).norm();
-        CapsuleWorld {
+    fn capsule(a: Vec3, b: Vec3, radius: f64, body: u32) -> (CapsuleWorld, f64) {
+        let c = crate::dem::body::BodyCapsule {
+            a_m: a,
+            b_m: b,
+            radius_m: radius,
+        };
+        let world = CapsuleWorld {
             a,
             b,
             radius,
             body,
             point: a == b,
-            half_m: if axis <= 2.0 * radius {
-                0.5 * axis
-            } else {
-                f64::INFINITY
-            },
-        }
+        };
+        (world, super::super::integrate::short_half_m(&c, 1.0))
     }
 
     fn kin(x: Vec3) -> Kin {
@@ -618,11 +627,12 @@ mod tests {
             // Centre distances spread across the bound h1 + h2 + 2r, where a skip is tight.
             let d = (h1 + h2 + 2.0 * r) * (0.6 + 0.5 * rnd());
             let c2 = c1 + off * d;
-            let ci = capsule(c1 - u1 * h1, c1 + u1 * h1, r, 0);
-            let cj = capsule(c2 - u2 * h2, c2 + u2 * h2, r, 1);
+            let (ci, hi) = capsule(c1 - u1 * h1, c1 + u1 * h1, r, 0);
+            let (cj, hj) = capsule(c2 - u2 * h2, c2 + u2 * h2, r, 1);
+            assert!(hi.is_finite() && hj.is_finite());
             let (ki, kj) = (kin(c1), kin(c2));
             let reach = 2.0 * r;
-            let got = contact_geometry(&ci, &cj, &ki, &kj, reach);
+            let got = contact_geometry(&ci, &cj, (hi, hj), &ki, &kj, reach);
             let want = segment_contact(&ci.a, &ci.b, &cj.a, &cj.b, reach, &(kj.x - ki.x));
             match (got, want) {
                 (None, None) => {

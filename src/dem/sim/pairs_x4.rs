@@ -328,6 +328,7 @@ mod tests {
                 &mut hc,
                 &mut [],
                 caps,
+                &vec![0.0; caps.len()],
                 kin,
                 &coef,
                 dt,
@@ -381,7 +382,6 @@ mod tests {
                 radius: r,
                 body: b as u32,
                 point: true,
-                half_m: 0.0,
             });
             kin.push(Kin {
                 x,

@@ -54,6 +54,12 @@ impl Sim {
         let n = sim.kin.len();
         sim.caps = vec![CapsuleWorld::default(); n * sim.k_slots];
         sim.cap_ref = vec![[Vec3::zeros(); 2]; sim.caps.len()];
+        sim.cap_half_m = Vec::with_capacity(sim.caps.len());
+        for b in &sim.bodies {
+            let t = &sim.templates[b.template as usize];
+            sim.cap_half_m
+                .extend(super::integrate::slot_half_lengths(t, b.scale, sim.k_slots));
+        }
         for b in 0..n {
             let k = sim.k_slots;
             let t = sim.bodies[b].template as usize;

@@ -17,7 +17,7 @@ mod raw;
 pub use raw::RawSceneConfig;
 
 use crate::dem::law::{ContactLaw, ETA_N_MAX, eta_for_restitution_clamped, restitution_clamped};
-use crate::dem::sim::Integrator;
+use crate::dem::sim::{DashpotVelocity, Integrator};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -147,6 +147,10 @@ pub struct TimeSection {
     pub integrator: Integrator,
     pub gravity_m_per_s2: f64,
     pub skin_per_dp: f64,
+    /// Which velocity the Verlet step's forces see: `predicted` (second-order; SPEC's
+    /// standard and paper steps) or `half_step` (stabler: `fast`'s tcol/10 sets it).
+    #[serde(default)]
+    pub dashpot_velocity: DashpotVelocity,
 }
 
 /// `[pour]`: SPEC §4's batches falling from the insertion height.
