@@ -1,8 +1,9 @@
 //! What the speed/accuracy word ([`Fidelity`]) sets in a DEM scene.
 //!
 //! `paper` runs the profile as written (the SPEC values); `standard` takes SPEC's own rule
-//! dt = tcol/20 instead of the fixed dt; `fast` takes dt = tcol/10, stops settling at 10× the
-//! kinetic energy and after half the time, and releases a compression's lattice whole (and
+//! dt = tcol/20 instead of the fixed dt; `fast` takes dt = tcol/10 with the half-step velocity
+//! in its dashpots (stable to twice the damping rate of the predicted one), stops settling at
+//! 10× the kinetic energy and after half the time, and releases a compression's lattice whole (and
 //! [`Fidelity::count_scale`] halves the body count for callers that pick counts). The
 //! measured trade is in docs/dem.md.
 
