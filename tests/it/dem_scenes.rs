@@ -315,6 +315,8 @@ fn checkpoint_layout_is_pinned_by_a_fixture() {
 fn checkpoint_round_trip_continues_bit_identically() {
     // A small tetrapod pour (AB3, to cover its history too): run 3000 steps, checkpoint to a
     // file, read it back, finish; compare with an uninterrupted run on another thread count.
+    // AR 4.5 and AR 1.1: the short capsules' half lengths (the pair pass's bounding test) are
+    // not in the checkpoint and must come back from the templates.
     let mut cfg = SceneConfig::parse(
         "[pour]\ninsertion_height_mm = 200.0\nsettle_max_s = 0.3\nsettle_min_s = 0.3\n",
         "t",
@@ -322,34 +324,36 @@ fn checkpoint_round_trip_continues_bit_identically() {
     )
     .unwrap();
     cfg.time.integrator = aggfab::dem::Integrator::Ab3;
-    let spec = BodySpec::single(template(ShapeKind::Tetrapod, 4.5, 4.0), 27);
-    let whole = run_scene(
-        &cfg,
-        &spec,
-        RunOptions {
-            threads: Some(1),
-            ..RunOptions::default()
-        },
-    )
-    .unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("c.ckpt");
-    in_pool(Some(2), |_| {
-        let mut run = SceneRun::new(&cfg, &spec, 1, Fidelity::Paper).unwrap();
-        let done = run.run(&mut RunOptions::default(), Some(3000)).unwrap();
-        assert!(!done);
-        checkpoint::write(&path, &run.checkpoint(), &[]).unwrap();
-    })
-    .unwrap();
-    let resumed = aggfab::dem::scene::resume_scene(
-        &path,
-        RunOptions {
-            threads: Some(2),
-            ..RunOptions::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(whole.stats.steps, resumed.stats.steps);
-    assert_eq!(whole.bodies, resumed.bodies);
-    assert_eq!(whole.contacts, resumed.contacts);
+    for ar in [4.5, 1.1] {
+        let spec = BodySpec::single(template(ShapeKind::Tetrapod, ar, 4.0), 27);
+        let whole = run_scene(
+            &cfg,
+            &spec,
+            RunOptions {
+                threads: Some(1),
+                ..RunOptions::default()
+            },
+        )
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.ckpt");
+        in_pool(Some(2), |_| {
+            let mut run = SceneRun::new(&cfg, &spec, 1, Fidelity::Paper).unwrap();
+            let done = run.run(&mut RunOptions::default(), Some(3000)).unwrap();
+            assert!(!done, "AR {ar}");
+            checkpoint::write(&path, &run.checkpoint(), &[]).unwrap();
+        })
+        .unwrap();
+        let resumed = aggfab::dem::scene::resume_scene(
+            &path,
+            RunOptions {
+                threads: Some(2),
+                ..RunOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(whole.stats.steps, resumed.stats.steps, "AR {ar}");
+        assert_eq!(whole.bodies, resumed.bodies, "AR {ar}");
+        assert_eq!(whole.contacts, resumed.contacts, "AR {ar}");
+    }
 }
