@@ -8,7 +8,7 @@ use super::pairs::{PairOut, PairPassReport};
 use super::sleep::{Frozen, FrozenWalls, PairSums, SleepParams};
 use super::{BodyState, Kin, MAX_WALLS, Sim, StepReport};
 use crate::dem::Vec3;
-use crate::dem::body::{BodyCapsule, BodyTemplate};
+use crate::dem::body::BodyTemplate;
 use crate::dem::law::LawCoefficients;
 use crate::dem::neighbor::CapsuleWorld;
 use crate::dem::rotation::{Quat, free_rotation, omega_from_l};
@@ -580,32 +580,6 @@ impl BodyCtx<'_> {
             }
         }
     }
-}
-
-/// Half the axis of a template capsule at scale `s`, m, for a capsule no longer than its
-/// diameter (L/dp ≤ 2: a near-sphere's arms), whose bounding sphere about its centre is tight
-/// enough for the pair pass to skip the closest-point solve of pairs that are apart; `+∞`
-/// (no test) for a longer one, whose bounding sphere rejects almost nothing the list has not.
-pub(crate) fn short_half_m(c: &BodyCapsule, s: f64) -> f64 {
-    let axis2 = (c.b_m - c.a_m).norm_squared();
-    if axis2 <= 4.0 * c.radius_m * c.radius_m {
-        0.5 * axis2.sqrt() * s
-    } else {
-        f64::INFINITY
-    }
-}
-
-/// [`short_half_m`] of each of a body's `k` capsule slots (unused slots `+∞`).
-pub(crate) fn slot_half_lengths(
-    t: &BodyTemplate,
-    scale: f64,
-    k: usize,
-) -> impl Iterator<Item = f64> + '_ {
-    (0..k).map(move |slot| {
-        t.capsules
-            .get(slot)
-            .map_or(f64::INFINITY, |c| short_half_m(c, scale))
-    })
 }
 
 /// Places a body's capsules in the world.

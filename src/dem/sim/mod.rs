@@ -181,7 +181,7 @@ pub struct Sim {
     /// Capsule slots, `k_slots` per body.
     pub(crate) caps: Vec<CapsuleWorld>,
     /// Per capsule slot: half its axis length for a capsule no longer than its diameter, else
-    /// `+∞` ([`integrate::short_half_m`]; constant over a run). Kept beside `caps`, not in it:
+    /// `+∞` ([`pairs::short_half_m`]; constant over a run). Kept beside `caps`, not in it:
     /// a capsule record of 64 bytes fills one cache line, and one of 72 cost a pour of long
     /// capsules ~3 %.
     pub(crate) cap_half_m: Vec<f64>,
@@ -589,7 +589,7 @@ impl Sim {
         self.caps
             .resize(self.caps.len() + k, CapsuleWorld::default());
         self.cap_ref.resize(self.caps.len(), [Vec3::zeros(); 2]);
-        self.cap_half_m.extend(integrate::slot_half_lengths(
+        self.cap_half_m.extend(pairs::slot_half_lengths(
             &self.templates[template],
             scale,
             k,

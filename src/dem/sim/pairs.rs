@@ -12,6 +12,7 @@
 use super::merge::{Candidate, MergeScratch, blended, resolve};
 use super::{Kin, Sim};
 use crate::dem::Vec3;
+use crate::dem::body::{BodyCapsule, BodyTemplate};
 use crate::dem::law::{LawCoefficients, tangential_force};
 use crate::dem::neighbor::CapsuleWorld;
 use crate::dem::segment::{SegmentContact, segment_contact};
@@ -338,7 +339,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
         } else if g1 == g0 + 1 {
             let h = if FRIC { &mut hc[g0] } else { &mut dummy };
             let reach = ci.radius + cj.radius;
-            let hij = (half[i as usize], half[j as usize]);
+            let hij = || (half[i as usize], half[j as usize]);
             match contact_geometry(ci, cj, hij, ki, kj, reach) {
                 Some(geometry) => {
                     let (ratio, elastic) = pair_force::<FRIC, ROT>(
@@ -412,7 +413,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let reach = ci.radius + cj.radius;
         oc[m] = PairOut::default();
-        let hij = (half[i as usize], half[j as usize]);
+        let hij = || (half[i as usize], half[j as usize]);
         match contact_geometry(ci, cj, hij, ki, kj, reach) {
             Some(c) => {
                 s.cands.push(Candidate {
@@ -489,13 +490,40 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     }
 }
 
+/// Half the axis of a template capsule at scale `s`, m, for a capsule no longer than its
+/// diameter (L/dp ≤ 2: a near-sphere's arms), whose bounding sphere about its centre is tight
+/// enough for the pair pass to skip the closest-point solve of pairs that are apart; `+∞`
+/// (no test) for a longer one, whose bounding sphere rejects almost nothing the list has not.
+pub(crate) fn short_half_m(c: &BodyCapsule, s: f64) -> f64 {
+    let axis2 = (c.b_m - c.a_m).norm_squared();
+    if axis2 <= 4.0 * c.radius_m * c.radius_m {
+        0.5 * axis2.sqrt() * s
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// [`short_half_m`] of each of a body's `k` capsule slots (unused slots `+∞`).
+pub(crate) fn slot_half_lengths(
+    t: &BodyTemplate,
+    scale: f64,
+    k: usize,
+) -> impl Iterator<Item = f64> + '_ {
+    (0..k).map(move |slot| {
+        t.capsules
+            .get(slot)
+            .map_or(f64::INFINITY, |c| short_half_m(c, scale))
+    })
+}
+
 /// Geometry of a capsule pair (shared by the kernel and the contact records). `half`: the two
-/// capsules' [`Sim::cap_half_m`] (`+∞`: no bounding test).
+/// capsules' [`Sim::cap_half_m`] (`+∞`: no bounding test), read only for a pair that is not
+/// two spheres (a sphere pair, the hot path of sphere beds, loads nothing more).
 #[inline(always)]
 pub(crate) fn contact_geometry(
     ci: &CapsuleWorld,
     cj: &CapsuleWorld,
-    half: (f64, f64),
+    half: impl FnOnce() -> (f64, f64),
     ki: &Kin,
     kj: &Kin,
     reach: f64,
@@ -519,7 +547,8 @@ pub(crate) fn contact_geometry(
         // so no contact. The margin (1e-6 of the bound, far above rounding) keeps every pair
         // the solve would find, so the result is the solve's, bit for bit.
         // A long capsule's half length is +∞: no test.
-        let bound = (half.0 + half.1 + reach) * (1.0 + 1e-6);
+        let (hi, hj) = half();
+        let bound = (hi + hj + reach) * (1.0 + 1e-6);
         if bound.is_finite() {
             let dc = (cj.a + cj.b - ci.a - ci.b) * 0.5;
             if dc.norm_squared() >= bound * bound {
@@ -591,7 +620,7 @@ mod tests {
             body,
             point: a == b,
         };
-        (world, super::super::integrate::short_half_m(&c, 1.0))
+        (world, short_half_m(&c, 1.0))
     }
 
     fn kin(x: Vec3) -> Kin {
@@ -632,7 +661,7 @@ mod tests {
             assert!(hi.is_finite() && hj.is_finite());
             let (ki, kj) = (kin(c1), kin(c2));
             let reach = 2.0 * r;
-            let got = contact_geometry(&ci, &cj, (hi, hj), &ki, &kj, reach);
+            let got = contact_geometry(&ci, &cj, || (hi, hj), &ki, &kj, reach);
             let want = segment_contact(&ci.a, &ci.b, &cj.a, &cj.b, reach, &(kj.x - ki.x));
             match (got, want) {
                 (None, None) => {

@@ -58,7 +58,7 @@ impl Sim {
         for b in &sim.bodies {
             let t = &sim.templates[b.template as usize];
             sim.cap_half_m
-                .extend(super::integrate::slot_half_lengths(t, b.scale, sim.k_slots));
+                .extend(super::pairs::slot_half_lengths(t, b.scale, sim.k_slots));
         }
         for b in 0..n {
             let k = sim.k_slots;
