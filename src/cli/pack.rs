@@ -223,6 +223,12 @@ pub fn run(args: PackArgs) -> Result<()> {
             s.body_steps_per_s,
             s.threads
         );
+        if !s.phases.is_empty() {
+            outln!(
+                "  phases      {}",
+                aggfab::dem::packing::PhaseStats::summary(&s.phases)
+            );
+        }
         outln!(
             "  contacts    {} between bodies (coordination {:.2}), {} with walls; kinetic energy {:.3e} J",
             s.contacts,

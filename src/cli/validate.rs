@@ -192,6 +192,8 @@ struct Summary<'a> {
     bodies: usize,
     contacts: usize,
     wall_s: f64,
+    /// The DEM run's steps and wall time, phase by phase (pour/settle/piston approach/hold).
+    phases: &'a [aggfab::dem::packing::PhaseStats],
     coordination: f64,
     permeability_m2: f64,
     tortuosity: f64,
@@ -433,6 +435,7 @@ fn report(
         bodies: a.bodies,
         contacts: a.contacts,
         wall_s: v.packing.stats.wall_s,
+        phases: &v.packing.stats.phases,
         coordination: a.coordination,
         permeability_m2: a.permeability_m2,
         tortuosity: a.tortuosity,
@@ -464,6 +467,13 @@ fn report(
         a.porosity_interior,
         a.coordination
     );
+    if !summary.phases.is_empty() {
+        outln!(
+            "  dem         {:.1} s: {}",
+            summary.wall_s,
+            aggfab::dem::packing::PhaseStats::summary(summary.phases)
+        );
+    }
     if let Some(r) = lammps {
         outln!(
             "  lammps      {} atoms on {} ranks, {} steps ({:.3} s simulated, loop {:.1} s), {} sphere contacts → {} capsule contacts, rigid fit within {:.1e} m",

@@ -112,6 +112,53 @@ pub struct RunStats {
     pub memory_bytes: usize,
     pub memory_bytes_per_body: f64,
     pub warnings: Vec<String>,
+    /// Where the run's steps and wall time went, phase by phase (empty for a packing read
+    /// back from another engine or written before this was recorded).
+    #[serde(default)]
+    pub phases: Vec<PhaseStats>,
+}
+
+/// One phase of a scene run (insertion, settle, piston approach, piston hold): what it cost.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PhaseStats {
+    /// The phase's word, as in messages ("insertion", "settle", "piston approach", ...).
+    pub phase: String,
+    pub steps: u64,
+    pub simulated_s: f64,
+    /// Wall time spent in the phase, s (across resumes).
+    pub wall_s: f64,
+    /// Body-steps done in the phase.
+    pub body_steps: u64,
+    /// Of those, the body-steps of sleeping bodies (0 with sleeping off).
+    pub asleep_body_steps: u64,
+    pub neighbor_builds: u64,
+    /// Time step at the phase's end, s (a piston's stiffening lowers it).
+    pub dt_s: f64,
+}
+
+impl PhaseStats {
+    /// One line for a report: each phase's wall time, steps and, where bodies slept, the
+    /// share of its body-steps asleep (empty when nothing was recorded).
+    pub fn summary(phases: &[PhaseStats]) -> String {
+        phases
+            .iter()
+            .map(|p| {
+                let asleep = if p.asleep_body_steps > 0 {
+                    format!(
+                        ", {:.0} % asleep",
+                        100.0 * p.asleep_body_steps as f64 / p.body_steps.max(1) as f64
+                    )
+                } else {
+                    String::new()
+                };
+                format!(
+                    "{} {:.1} s ({} steps of {:.2e} s{asleep})",
+                    p.phase, p.wall_s, p.steps, p.dt_s
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 /// What a run reports besides the packing's geometry (the inputs of [`Packing::assemble`]).
@@ -140,6 +187,8 @@ pub struct RunFigures {
     pub features: Option<Features>,
     pub memory_bytes: usize,
     pub warnings: Vec<String>,
+    /// Per-phase figures (empty: not recorded).
+    pub phases: Vec<PhaseStats>,
 }
 
 /// A finished packing.
@@ -254,6 +303,7 @@ impl Packing {
             memory_bytes: run.memory_bytes,
             memory_bytes_per_body: run.memory_bytes as f64 / n.max(1) as f64,
             warnings,
+            phases: run.phases,
         };
         Packing {
             templates,

@@ -245,6 +245,28 @@ fn compression_reaches_the_piston_force_with_small_overlaps() {
         p.contacts.iter().any(|c| c.wall == Some(2)),
         "contacts with the piston are recorded"
     );
+    // The per-phase figures cover the run exactly once, in order: their steps and simulated
+    // time add up to the run's (to rounding), their wall time to no more than its.
+    let names: Vec<&str> = s.phases.iter().map(|ph| ph.phase.as_str()).collect();
+    assert_eq!(
+        names,
+        ["insertion", "settle", "piston approach", "piston hold"]
+    );
+    assert_eq!(s.phases.iter().map(|ph| ph.steps).sum::<u64>(), s.steps);
+    let t: f64 = s.phases.iter().map(|ph| ph.simulated_s).sum();
+    assert!((t - s.simulated_s).abs() < 1e-9, "{t} vs {}", s.simulated_s);
+    let wall: f64 = s.phases.iter().map(|ph| ph.wall_s).sum();
+    assert!(
+        wall <= s.wall_s + 1e-9 && wall > 0.5 * s.wall_s,
+        "{wall} vs {}",
+        s.wall_s
+    );
+    // The lattice is placed whole, in no step; every other phase steps.
+    assert!(
+        s.phases[0].steps == 0 && s.phases[1..].iter().all(|ph| ph.steps > 0 && ph.dt_s > 0.0),
+        "{:?}",
+        s.phases
+    );
 }
 
 #[test]
@@ -353,6 +375,17 @@ fn checkpoint_round_trip_continues_bit_identically() {
         )
         .unwrap();
         assert_eq!(whole.stats.steps, resumed.stats.steps, "AR {ar}");
+        // The phase split survives the checkpoint (its wall times and list builds may differ:
+        // a resumed run builds its list afresh).
+        let split = |p: &aggfab::dem::Packing| -> Vec<(String, u64, u64)> {
+            p.stats
+                .phases
+                .iter()
+                .map(|ph| (ph.phase.clone(), ph.steps, ph.body_steps))
+                .collect()
+        };
+        assert_eq!(split(&whole), split(&resumed), "AR {ar}");
+        assert_eq!(whole.stats.phases.len(), 2, "AR {ar}: insertion and settle");
         assert_eq!(whole.bodies, resumed.bodies, "AR {ar}");
         assert_eq!(whole.contacts, resumed.contacts, "AR {ar}");
     }

@@ -18,7 +18,7 @@ use super::release::ReleaseState;
 use super::time_step::{TimeStep, time_step, time_step_with};
 use super::{BodySpec, Progress, RunOptions};
 use crate::dem::checkpoint::{self, Checkpoint};
-use crate::dem::packing::{self, Container, Packing, RunFigures};
+use crate::dem::packing::{self, Container, Packing, PhaseStats, RunFigures};
 use crate::dem::sim::{BLOWUP_OVERLAP_FRACTION, Sim, SimParams};
 use crate::dem::walls::Wall;
 use crate::dem::{Vec3, vtk};
@@ -127,6 +127,24 @@ pub struct SceneState {
     pub seed: u64,
     /// The compression lattice's staged release ([`super::release`]).
     pub release: ReleaseState,
+    /// The run's figures at the end of each finished phase, in order (cumulative).
+    pub phase_ends: Vec<PhaseMark>,
+    /// Body-steps of sleeping bodies ([`crate::dem::sim::sleep`]) so far.
+    pub asleep_body_steps: u64,
+}
+
+/// Where a run stood when a phase ended: cumulative counters, differenced into
+/// [`PhaseStats`] for the report.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhaseMark {
+    pub phase: Phase,
+    pub steps: u64,
+    pub simulated_s: f64,
+    pub wall_s: f64,
+    pub body_steps: u64,
+    pub asleep_body_steps: u64,
+    pub neighbor_builds: u64,
+    pub dt_s: f64,
 }
 
 /// A scene being run.
@@ -242,6 +260,8 @@ impl SceneRun {
             stop_reason: String::new(),
             seed,
             release: ReleaseState::default(),
+            phase_ends: Vec::new(),
+            asleep_body_steps: 0,
         };
         Ok(SceneRun {
             cfg,
@@ -633,7 +653,14 @@ impl SceneRun {
         let budget_steps = max_steps.map(|m| self.sim.steps() + m);
         const CHECK_EVERY: u64 = 100;
         loop {
-            if !self.advance_phase()? {
+            let (phase_before, dt_before) = (self.state.phase, self.sim.params.dt_s);
+            let go = self.advance_phase()?;
+            if self.state.phase != phase_before {
+                self.state.wall_s = wall_before + start.elapsed().as_secs_f64();
+                // The step the phase ran at: starting the piston may already have lowered it.
+                self.mark_phase_end(phase_before, dt_before);
+            }
+            if !go {
                 break;
             }
             // Only the piston's hold reads the unbalanced-force ratio.
@@ -650,6 +677,9 @@ impl SceneRun {
                 e => e,
             })?;
             self.state.body_steps += self.sim.n_bodies() as u64;
+            if self.sim.sleep.is_some() {
+                self.state.asleep_body_steps += self.sim.n_asleep() as u64;
+            }
             self.sim.check_energy(0.02)?;
             if self.sim.steps() % CHECK_EVERY == 0 {
                 self.state.wall_s = wall_before + start.elapsed().as_secs_f64();
@@ -701,6 +731,64 @@ impl SceneRun {
             checkpoint::write(path, &self.checkpoint(), &opts.inputs)?;
         }
         Ok(true)
+    }
+
+    /// Records the end of `phase`, which stepped at `dt_s` (the counters as they stand now).
+    fn mark_phase_end(&mut self, phase: Phase, dt_s: f64) {
+        self.state.phase_ends.push(PhaseMark {
+            phase,
+            steps: self.sim.steps(),
+            simulated_s: self.sim.time_s(),
+            wall_s: self.state.wall_s,
+            body_steps: self.state.body_steps,
+            asleep_body_steps: self.state.asleep_body_steps,
+            neighbor_builds: self.sim.neighbor_builds(),
+            dt_s,
+        });
+    }
+
+    /// Per-phase figures: the finished phases, then the current one if the run stopped in it.
+    pub fn phase_stats(&self) -> Vec<PhaseStats> {
+        let mut marks = self.state.phase_ends.clone();
+        if self.state.phase != Phase::Done {
+            marks.push(PhaseMark {
+                phase: self.state.phase,
+                steps: self.sim.steps(),
+                simulated_s: self.sim.time_s(),
+                wall_s: self.state.wall_s,
+                body_steps: self.state.body_steps,
+                asleep_body_steps: self.state.asleep_body_steps,
+                neighbor_builds: self.sim.neighbor_builds(),
+                dt_s: self.sim.params.dt_s,
+            });
+        }
+        let mut prev = PhaseMark {
+            phase: Phase::Insert,
+            steps: 0,
+            simulated_s: 0.0,
+            wall_s: 0.0,
+            body_steps: 0,
+            asleep_body_steps: 0,
+            neighbor_builds: 0,
+            dt_s: 0.0,
+        };
+        marks
+            .into_iter()
+            .map(|m| {
+                let s = PhaseStats {
+                    phase: m.phase.name().to_string(),
+                    steps: m.steps - prev.steps,
+                    simulated_s: m.simulated_s - prev.simulated_s,
+                    wall_s: m.wall_s - prev.wall_s,
+                    body_steps: m.body_steps - prev.body_steps,
+                    asleep_body_steps: m.asleep_body_steps - prev.asleep_body_steps,
+                    neighbor_builds: m.neighbor_builds - prev.neighbor_builds,
+                    dt_s: m.dt_s,
+                };
+                prev = m;
+                s
+            })
+            .collect()
     }
 
     fn write_vtk_frame(&mut self, dir: &Path) -> Result<()> {
@@ -776,6 +864,7 @@ impl SceneRun {
             features: Some(sim.features),
             memory_bytes: sim.memory_bytes(),
             warnings: self.state.warnings.clone(),
+            phases: self.phase_stats(),
         };
         let container = Container {
             radius_m: radius,

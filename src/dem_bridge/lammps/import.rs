@@ -504,6 +504,7 @@ fn build_packing(
         features: None,
         memory_bytes: 0,
         warnings,
+        phases: Vec::new(),
     };
     let container = Container {
         radius_m: rc,
