@@ -118,22 +118,45 @@ pub struct RunStats {
     pub phases: Vec<PhaseStats>,
 }
 
+/// A run's counters: cumulative where a phase ended (the scene's marks) or over one phase
+/// ([`PhaseStats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PhaseCounts {
+    pub steps: u64,
+    pub simulated_s: f64,
+    /// Wall time, s (across resumes).
+    pub wall_s: f64,
+    /// Body-steps done.
+    pub body_steps: u64,
+    /// Of those, the body-steps of sleeping bodies (0 with sleeping off).
+    pub asleep_body_steps: u64,
+    pub neighbor_builds: u64,
+    /// Time step at the end, s (a piston's stiffening lowers it).
+    pub dt_s: f64,
+}
+
+impl PhaseCounts {
+    /// What was done between `before` and these counters (the step is these counters').
+    pub fn since(&self, before: &PhaseCounts) -> PhaseCounts {
+        PhaseCounts {
+            steps: self.steps - before.steps,
+            simulated_s: self.simulated_s - before.simulated_s,
+            wall_s: self.wall_s - before.wall_s,
+            body_steps: self.body_steps - before.body_steps,
+            asleep_body_steps: self.asleep_body_steps - before.asleep_body_steps,
+            neighbor_builds: self.neighbor_builds - before.neighbor_builds,
+            dt_s: self.dt_s,
+        }
+    }
+}
+
 /// One phase of a scene run (insertion, settle, piston approach, piston hold): what it cost.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PhaseStats {
     /// The phase's word, as in messages ("insertion", "settle", "piston approach", ...).
     pub phase: String,
-    pub steps: u64,
-    pub simulated_s: f64,
-    /// Wall time spent in the phase, s (across resumes).
-    pub wall_s: f64,
-    /// Body-steps done in the phase.
-    pub body_steps: u64,
-    /// Of those, the body-steps of sleeping bodies (0 with sleeping off).
-    pub asleep_body_steps: u64,
-    pub neighbor_builds: u64,
-    /// Time step at the phase's end, s (a piston's stiffening lowers it).
-    pub dt_s: f64,
+    #[serde(flatten)]
+    pub counts: PhaseCounts,
 }
 
 impl PhaseStats {
@@ -143,17 +166,18 @@ impl PhaseStats {
         phases
             .iter()
             .map(|p| {
-                let asleep = if p.asleep_body_steps > 0 {
+                let c = &p.counts;
+                let asleep = if c.asleep_body_steps > 0 {
                     format!(
                         ", {:.0} % asleep",
-                        100.0 * p.asleep_body_steps as f64 / p.body_steps.max(1) as f64
+                        100.0 * c.asleep_body_steps as f64 / c.body_steps.max(1) as f64
                     )
                 } else {
                     String::new()
                 };
                 format!(
                     "{} {:.1} s ({} steps of {:.2e} s{asleep})",
-                    p.phase, p.wall_s, p.steps, p.dt_s
+                    p.phase, c.wall_s, c.steps, c.dt_s
                 )
             })
             .collect::<Vec<_>>()

@@ -252,10 +252,13 @@ fn compression_reaches_the_piston_force_with_small_overlaps() {
         names,
         ["insertion", "settle", "piston approach", "piston hold"]
     );
-    assert_eq!(s.phases.iter().map(|ph| ph.steps).sum::<u64>(), s.steps);
-    let t: f64 = s.phases.iter().map(|ph| ph.simulated_s).sum();
+    assert_eq!(
+        s.phases.iter().map(|ph| ph.counts.steps).sum::<u64>(),
+        s.steps
+    );
+    let t: f64 = s.phases.iter().map(|ph| ph.counts.simulated_s).sum();
     assert!((t - s.simulated_s).abs() < 1e-9, "{t} vs {}", s.simulated_s);
-    let wall: f64 = s.phases.iter().map(|ph| ph.wall_s).sum();
+    let wall: f64 = s.phases.iter().map(|ph| ph.counts.wall_s).sum();
     assert!(
         wall <= s.wall_s + 1e-9 && wall > 0.5 * s.wall_s,
         "{wall} vs {}",
@@ -263,7 +266,10 @@ fn compression_reaches_the_piston_force_with_small_overlaps() {
     );
     // The lattice is placed whole, in no step; every other phase steps.
     assert!(
-        s.phases[0].steps == 0 && s.phases[1..].iter().all(|ph| ph.steps > 0 && ph.dt_s > 0.0),
+        s.phases[0].counts.steps == 0
+            && s.phases[1..]
+                .iter()
+                .all(|ph| ph.counts.steps > 0 && ph.counts.dt_s > 0.0),
         "{:?}",
         s.phases
     );
@@ -381,7 +387,7 @@ fn checkpoint_round_trip_continues_bit_identically() {
             p.stats
                 .phases
                 .iter()
-                .map(|ph| (ph.phase.clone(), ph.steps, ph.body_steps))
+                .map(|ph| (ph.phase.clone(), ph.counts.steps, ph.counts.body_steps))
                 .collect()
         };
         assert_eq!(split(&whole), split(&resumed), "AR {ar}");

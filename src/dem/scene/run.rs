@@ -18,7 +18,7 @@ use super::release::ReleaseState;
 use super::time_step::{TimeStep, time_step, time_step_with};
 use super::{BodySpec, Progress, RunOptions};
 use crate::dem::checkpoint::{self, Checkpoint};
-use crate::dem::packing::{self, Container, Packing, PhaseStats, RunFigures};
+use crate::dem::packing::{self, Container, Packing, PhaseCounts, PhaseStats, RunFigures};
 use crate::dem::sim::{BLOWUP_OVERLAP_FRACTION, Sim, SimParams};
 use crate::dem::walls::Wall;
 use crate::dem::{Vec3, vtk};
@@ -133,18 +133,12 @@ pub struct SceneState {
     pub asleep_body_steps: u64,
 }
 
-/// Where a run stood when a phase ended: cumulative counters, differenced into
-/// [`PhaseStats`] for the report.
+/// Where a run stood when a phase ended (cumulative counters, differenced into
+/// [`PhaseStats`] for the report).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhaseMark {
     pub phase: Phase,
-    pub steps: u64,
-    pub simulated_s: f64,
-    pub wall_s: f64,
-    pub body_steps: u64,
-    pub asleep_body_steps: u64,
-    pub neighbor_builds: u64,
-    pub dt_s: f64,
+    pub at: PhaseCounts,
 }
 
 /// A scene being run.
@@ -733,10 +727,9 @@ impl SceneRun {
         Ok(true)
     }
 
-    /// Records the end of `phase`, which stepped at `dt_s` (the counters as they stand now).
-    fn mark_phase_end(&mut self, phase: Phase, dt_s: f64) {
-        self.state.phase_ends.push(PhaseMark {
-            phase,
+    /// The run's counters as they stand now, with the step `dt_s`.
+    fn counts_now(&self, dt_s: f64) -> PhaseCounts {
+        PhaseCounts {
             steps: self.sim.steps(),
             simulated_s: self.sim.time_s(),
             wall_s: self.state.wall_s,
@@ -744,7 +737,13 @@ impl SceneRun {
             asleep_body_steps: self.state.asleep_body_steps,
             neighbor_builds: self.sim.neighbor_builds(),
             dt_s,
-        });
+        }
+    }
+
+    /// Records the end of `phase`, which stepped at `dt_s`.
+    fn mark_phase_end(&mut self, phase: Phase, dt_s: f64) {
+        let at = self.counts_now(dt_s);
+        self.state.phase_ends.push(PhaseMark { phase, at });
     }
 
     /// Per-phase figures: the finished phases, then the current one if the run stopped in it.
@@ -753,40 +752,19 @@ impl SceneRun {
         if self.state.phase != Phase::Done {
             marks.push(PhaseMark {
                 phase: self.state.phase,
-                steps: self.sim.steps(),
-                simulated_s: self.sim.time_s(),
-                wall_s: self.state.wall_s,
-                body_steps: self.state.body_steps,
-                asleep_body_steps: self.state.asleep_body_steps,
-                neighbor_builds: self.sim.neighbor_builds(),
-                dt_s: self.sim.params.dt_s,
+                at: self.counts_now(self.sim.params.dt_s),
             });
         }
-        let mut prev = PhaseMark {
-            phase: Phase::Insert,
-            steps: 0,
-            simulated_s: 0.0,
-            wall_s: 0.0,
-            body_steps: 0,
-            asleep_body_steps: 0,
-            neighbor_builds: 0,
-            dt_s: 0.0,
-        };
+        let mut before = PhaseCounts::default();
         marks
             .into_iter()
             .map(|m| {
-                let s = PhaseStats {
+                let counts = m.at.since(&before);
+                before = m.at;
+                PhaseStats {
                     phase: m.phase.name().to_string(),
-                    steps: m.steps - prev.steps,
-                    simulated_s: m.simulated_s - prev.simulated_s,
-                    wall_s: m.wall_s - prev.wall_s,
-                    body_steps: m.body_steps - prev.body_steps,
-                    asleep_body_steps: m.asleep_body_steps - prev.asleep_body_steps,
-                    neighbor_builds: m.neighbor_builds - prev.neighbor_builds,
-                    dt_s: m.dt_s,
-                };
-                prev = m;
-                s
+                    counts,
+                }
             })
             .collect()
     }
