@@ -164,6 +164,8 @@ fn run(sim: &mut Sim, threads: usize, steps: usize) -> usize {
         let mut most = 0;
         for _ in 0..steps {
             sim.step().unwrap();
+            // The body pass's count (the scene's asleep body-steps) is the bodies' flags.
+            assert_eq!(sim.asleep_after_step(), sim.n_asleep());
             most = most.max(sim.n_asleep());
         }
         most

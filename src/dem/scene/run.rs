@@ -671,9 +671,7 @@ impl SceneRun {
                 e => e,
             })?;
             self.state.body_steps += self.sim.n_bodies() as u64;
-            if self.sim.sleep.is_some() {
-                self.state.asleep_body_steps += self.sim.n_asleep() as u64;
-            }
+            self.state.asleep_body_steps += self.sim.asleep_after_step() as u64;
             self.sim.check_energy(0.02)?;
             if self.sim.steps() % CHECK_EVERY == 0 {
                 self.state.wall_s = wall_before + start.elapsed().as_secs_f64();

@@ -112,6 +112,8 @@ pub(super) struct BodyChunkStats {
     /// (the pair contacts are summed by the pair pass).
     contact_force: f64,
     contact_count: u32,
+    /// Bodies of the chunk asleep after this step.
+    asleep: u32,
 }
 
 impl Sim {
@@ -179,6 +181,7 @@ impl Sim {
         let mut wall_body = 0u32;
         let (mut net, mut contact, mut contact_n) =
             (0.0f64, pairs.contact_force_n, pairs.contact_ends);
+        self.asleep_after_step = self.bstats.iter().map(|s| s.asleep as usize).sum();
         for s in &self.bstats {
             rep.kinetic_j += s.ke;
             rep.potential_j += s.pe;
@@ -356,7 +359,9 @@ impl BodyCtx<'_> {
                 let stays = self
                     .sleep
                     .is_some_and(|sp| sp.holds(&f, &t, weight, carried, r_bound));
-                if !stays {
+                if stays {
+                    st.asleep += 1;
+                } else {
                     kb.asleep = false;
                     bd.rest.quiet_steps = 0;
                     bd.rest.frozen = None;
@@ -570,6 +575,7 @@ impl BodyCtx<'_> {
                     bd.rest.quiet_steps = 0;
                 }
             }
+            st.asleep += u32::from(kb.asleep);
             let slots = &mut caps[bl * k..(bl + 1) * k];
             place_capsules(slots, tmpl, kb, bd, b as u32);
             for s in 0..nc {

@@ -194,6 +194,8 @@ pub struct Sim {
     live: Vec<u8>,
     pstats: Vec<PairChunkStats>,
     bstats: Vec<BodyChunkStats>,
+    /// Bodies asleep after the last step (counted by the body pass; 0 before a step).
+    asleep_after_step: usize,
     pub(crate) wall_hist: Vec<Vec3>,
     need_rebuild: bool,
     /// The next rebuild must be whole (bodies added, a state restored, asked for); otherwise
@@ -294,6 +296,7 @@ impl Sim {
             live: Vec::new(),
             pstats: Vec::new(),
             bstats: Vec::new(),
+            asleep_after_step: 0,
             wall_hist: Vec::new(),
             need_rebuild: true,
             full_rebuild: true,
@@ -441,6 +444,12 @@ impl Sim {
     /// Bodies asleep now.
     pub fn n_asleep(&self) -> usize {
         self.kin.iter().filter(|k| k.asleep).count()
+    }
+
+    /// Bodies asleep after the last step, as the body pass counted them (no scan; 0 before
+    /// the first step of a run or a resume).
+    pub fn asleep_after_step(&self) -> usize {
+        self.asleep_after_step
     }
 
     pub fn is_asleep(&self, i: usize) -> bool {
