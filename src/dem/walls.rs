@@ -15,7 +15,7 @@ use super::Vec3;
 use super::law::{LawCoefficients, tangential_force};
 use super::neighbor::CapsuleWorld;
 use super::sim::Kin;
-use super::sim::merge::{Candidate, MergeScratch, resolve};
+use super::sim::merge::{Candidate, MERGE_SKIP_WEIGHT, MergeScratch, resolve, soft_weights};
 use serde::{Deserialize, Serialize};
 
 /// Slack of [`Wall::clear_of`], m: far above the rounding of a body's placed cap centres
@@ -188,14 +188,18 @@ pub(crate) fn wall_force(
 
 /// One physical contact of a body with a wall (see [`crate::dem::sim::merge`]).
 pub(crate) struct WallContact {
+    /// The leading (deepest) member's hit, its normal replaced by the members' weighted mean.
     pub hit: WallHit,
     /// Radius of the capsule carrying it, m.
     pub radius: f64,
-    /// Force on the body, N, and the contact point, m.
+    /// Force on the body, N, and the contact point (the members' weighted mean), m.
     pub force: Vec3,
     pub point: Vec3,
-    /// The contact's tangential spring after this evaluation.
-    pub spring: Vec3,
+    /// Moment of the force about the body's centre, N·m (the sum of the members' moments;
+    /// zero without rotation).
+    pub moment: Vec3,
+    /// Elastic energy of the contact's springs (weighted like the force), J.
+    pub elastic: f64,
 }
 
 /// Reused buffers of [`body_wall_contacts`].
@@ -204,6 +208,10 @@ pub(crate) struct WallScratch {
     hits: Vec<(usize, usize, WallHit)>,
     cands: Vec<Candidate>,
     winner_of: Vec<usize>,
+    weight: Vec<f64>,
+    /// Per group leader (indexed like `hits`): force, moment, Σ w·normal, Σ w·point, Σ w,
+    /// Σ w·elastic.
+    sums: Vec<(Vec3, Vec3, Vec3, Vec3, f64, f64)>,
     merge: MergeScratch,
 }
 
@@ -227,12 +235,18 @@ fn lone_contact(
     if let Some(slot) = spring {
         *slot = h;
     }
+    let moment = if rotation {
+        (point - kb.x).cross(&force)
+    } else {
+        Vec3::zeros()
+    };
     WallContact {
         hit,
         radius: cap.radius,
         force,
         point,
-        spring: h,
+        moment,
+        elastic: wall_elastic(coef, hit.overlap, &h),
     }
 }
 
@@ -354,48 +368,110 @@ pub(crate) fn body_wall_contacts(
             point: hit.point(caps[*slot].radius),
             radius: caps[*slot].radius,
         }));
+    let n = s.hits.len();
     s.winner_of.clear();
+    s.weight.clear();
     if coef.merge {
-        s.winner_of.resize(s.cands.len(), 0);
+        s.winner_of.resize(n, 0);
         resolve(&s.cands, &mut s.winner_of, &mut s.merge);
+        soft_weights(&s.cands, &mut s.weight);
     } else {
-        s.winner_of.extend(0..s.cands.len());
+        s.winner_of.extend(0..n);
+        s.weight.resize(n, 1.0);
     }
-    for wi in 0..s.hits.len() {
+    if friction {
+        // A member that has just started touching takes its group's spring (as in the pair
+        // pass): leaders from their first member that holds one, members from their leader.
+        let at = |c: usize| idx(s.hits[c].0, s.hits[c].1);
+        for wi in 0..n {
+            if s.winner_of[wi] == wi && hist[at(wi)] == Vec3::zeros() {
+                if let Some(c) =
+                    (0..n).find(|&c| s.winner_of[c] == wi && hist[at(c)] != Vec3::zeros())
+                {
+                    hist[at(wi)] = hist[at(c)];
+                }
+            }
+        }
+        for c in 0..n {
+            let wi = s.winner_of[c];
+            if wi != c && hist[at(c)] == Vec3::zeros() {
+                hist[at(c)] = hist[at(wi)];
+            }
+        }
+    }
+    s.sums.clear();
+    s.sums.resize(
+        n,
+        (
+            Vec3::zeros(),
+            Vec3::zeros(),
+            Vec3::zeros(),
+            Vec3::zeros(),
+            0.0,
+            0.0,
+        ),
+    );
+    let mut skipped = false;
+    for c in 0..n {
+        let wt = s.weight[c];
+        if wt < MERGE_SKIP_WEIGHT && s.winner_of[c] != c {
+            skipped = true;
+            continue;
+        }
+        let (slot, end, hit) = s.hits[c];
+        let spring = if friction {
+            hist[idx(slot, end)]
+        } else {
+            Vec3::zeros()
+        };
+        let (force, point, spring) = force_of(slot, spring, &hit);
+        if friction {
+            hist[idx(slot, end)] = spring;
+        }
+        let sum = &mut s.sums[s.winner_of[c]];
+        sum.0 += force * wt;
+        if rotation {
+            sum.1 += (point - kb.x).cross(&force) * wt;
+        }
+        sum.2 += s.cands[c].normal * wt;
+        sum.3 += point * wt;
+        sum.4 += wt;
+        sum.5 += wall_elastic(coef, hit.overlap, &spring) * wt;
+    }
+    if friction && skipped {
+        for c in 0..n {
+            let wi = s.winner_of[c];
+            if s.weight[c] < MERGE_SKIP_WEIGHT && wi != c {
+                hist[idx(s.hits[c].0, s.hits[c].1)] = hist[idx(s.hits[wi].0, s.hits[wi].1)];
+            }
+        }
+    }
+    for wi in 0..n {
         if s.winner_of[wi] != wi {
             continue;
         }
-        let (slot, end, hit) = s.hits[wi];
-        let mut spring = Vec3::zeros();
-        if friction {
-            spring = hist[idx(slot, end)];
-            if spring == Vec3::zeros() {
-                for (c, &win) in s.winner_of.iter().enumerate() {
-                    let (sc, ec, _) = s.hits[c];
-                    if win == wi && hist[idx(sc, ec)] != Vec3::zeros() {
-                        spring = hist[idx(sc, ec)];
-                        break;
-                    }
-                }
-            }
-        }
-        let (force, point, spring) = force_of(slot, spring, &hit);
-        if friction {
-            for (c, &win) in s.winner_of.iter().enumerate() {
-                if win == wi {
-                    let (sc, ec, _) = s.hits[c];
-                    hist[idx(sc, ec)] = spring;
-                }
-            }
+        let (slot, _, mut hit) = s.hits[wi];
+        let (force, moment, nsum, psum, wsum, elastic) = s.sums[wi];
+        let nn = nsum.norm();
+        // Members of one group face within 45° of their leader, so the mean normal is > 0.
+        if nn > 0.0 {
+            hit.into_wall = -nsum / nn;
         }
         on(WallContact {
             hit,
             radius: caps[slot].radius,
             force,
-            point,
-            spring,
+            point: psum / wsum,
+            moment,
+            elastic,
         });
     }
+}
+
+/// Elastic energy of a wall contact of overlap `overlap_m` and tangential spring `h`, J.
+#[inline(always)]
+fn wall_elastic(coef: &LawCoefficients, overlap_m: f64, h: &Vec3) -> f64 {
+    0.5 * coef.kn_half * overlap_m * overlap_m + 0.5 * coef.kt_half * h.norm_squared()
 }
 
 #[cfg(test)]

@@ -394,3 +394,87 @@ fn a_sphere_in_the_crease_of_two_caps_feels_a_force_that_turns_smoothly() {
     let own = (at - near).normalize();
     assert!(far.dot(&own) > 1.0 - 1e-12, "{far:?} against {own:?}");
 }
+
+/// The total force of a sphere (radius r) resting in the waist of a two-lobe body whose lobe
+/// centres are `spacing_over_r` × r apart, both lobes 1.99 r from the sphere's centre (a tie),
+/// and the number of physical contacts the records give. N, count.
+fn waist_force(spacing_over_r: f64) -> (Vec3, usize) {
+    use aggfab::geometry::Capsule;
+    let r_mm = 3.0;
+    let s = spacing_over_r * r_mm;
+    let lobe = |x: f64| Capsule::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x, 0.0, 0.0), r_mm);
+    let body = BodyTemplate::from_capsules(
+        "lobes",
+        &[lobe(-0.5 * s), lobe(0.5 * s)],
+        1000.0,
+        Resolution::Standard,
+    )
+    .unwrap();
+    let templates = vec![body, template(ShapeKind::Sphere, 1.0, 2.0 * r_mm)];
+    let mut sim = Sim::new(
+        params(ContactLaw::SPEC_COMPRESS, 1e-7, 0.0),
+        templates,
+        vec![],
+    )
+    .unwrap();
+    at_rest(&mut sim, 0, Vec3::zeros());
+    let caps = sim.body_capsules(0);
+    let lobes = [caps[0].a, caps[1].a];
+    let along = (lobes[1] - lobes[0]).normalize();
+    let up = if along.z.abs() < 0.9 {
+        along.cross(&Vec3::z()).cross(&along).normalize()
+    } else {
+        along.cross(&Vec3::x()).normalize()
+    };
+    let r = r_mm * 1e-3;
+    let half = 0.5 * (lobes[1] - lobes[0]).norm();
+    let at = (lobes[0] + lobes[1]) * 0.5 + up * ((1.99 * r).powi(2) - half * half).sqrt();
+    at_rest(&mut sim, 1, at);
+    sim.step().unwrap();
+    let c = sim.contacts();
+    let f = c.iter().map(|c| c.normal * c.fn_n + c.ft_n).sum();
+    (f, c.len())
+}
+
+#[test]
+fn a_contact_crossing_the_merge_angle_hands_its_force_over_without_a_jump() {
+    // The two lobe contacts' normals are 2·asin(spacing / 3.98 r) apart: 38° at a spacing of
+    // 1.3 r (one touch), 57° at 1.9 r (two), crossing MERGE_ANGLE_DEG = 45° at 1.52 r. The
+    // rule of sessions ≤ 13 counted the second lobe's force from nothing to all of it at
+    // 45.000°: the force nearly doubled between two neighbouring spacings (a 250-star bed
+    // chattered on such a contact forever, docs/dem.md). Now the weights cross the band
+    // smoothly. Expected: between spacings 1e-3 r apart the force changes by < 1 % (the old
+    // jump was ~85 %); the ends are one contact and two (their forces ~1.8× apart, from the
+    // normals' cosines); the count is 1 below 45° and 2 above.
+    let sweep: Vec<(f64, Vec3, usize)> = (0..=600)
+        .map(|i| {
+            let s = 1.3 + 1e-3 * i as f64;
+            let (f, n) = waist_force(s);
+            (s, f, n)
+        })
+        .collect();
+    let worst = sweep
+        .windows(2)
+        .map(|w| (w[1].1 - w[0].1).norm() / w[0].1.norm())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 0.01,
+        "the force jumped by {:.1} % between neighbours",
+        100.0 * worst
+    );
+    let (first, last) = (sweep[0].1.norm(), sweep[600].1.norm());
+    assert!(
+        last / first > 1.6 && last / first < 2.0,
+        "one touch {first} N, two {last} N"
+    );
+    for (s, _, n) in &sweep {
+        let angle = 2.0 * (s / 3.98).asin().to_degrees();
+        if (angle - 45.0).abs() > 0.1 {
+            assert_eq!(
+                *n,
+                if angle < 45.0 { 1 } else { 2 },
+                "spacing {s} r, {angle}°"
+            );
+        }
+    }
+}

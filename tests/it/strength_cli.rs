@@ -192,11 +192,12 @@ fn validate(extra: &[&str]) -> Value {
         "compress",
         "--fidelity",
         "fast",
-        // 60, not 40: 40 bodies make a sparse monolayer whose deepest contact sat at the
-        // piston's 0.20 dp guard (0.201 dp), and the fast preset's half-step dashpots tipped
-        // it over; 60 give 0.19 dp either way.
+        // 80: sparser beds put the deepest contact at the piston's 0.20 dp guard (40 bodies:
+        // 0.201 dp; 60: 0.188 dp with the merge of sessions ≤ 13, over 0.20 with the
+        // continuous one), where any change to the contact model tips them over; 80 give
+        // 0.132 dp and 0.109 dp.
         "--count",
-        "60",
+        "80",
         "--design-load-kpa",
         "700",
         "--json",

@@ -382,8 +382,7 @@ impl BodyCtx<'_> {
                 ($w:expr, $wall:expr, $c:expr) => {{
                     let (w, wall, c): (usize, &Wall, WallContact) = ($w, $wall, $c);
                     let fp = c.force;
-                    let elastic = 0.5 * self.coef.kn_half * c.hit.overlap * c.hit.overlap
-                        + 0.5 * self.coef.kt_half * c.spring.norm_squared();
+                    let elastic = c.elastic;
                     st.elastic += elastic;
                     f += fp;
                     let fpn = if self.balance || SLEEP {
@@ -400,7 +399,7 @@ impl BodyCtx<'_> {
                         fw.contacts += 1;
                     }
                     if self.rot {
-                        let tp = (c.point - kb.x).cross(&fp);
+                        let tp = c.moment;
                         t += tp;
                         if SLEEP {
                             fw.torque_n_m += tp;

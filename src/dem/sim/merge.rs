@@ -7,86 +7,167 @@
 //! multiply the local stiffness and the force, and count the touch 2–16 times in P(f), k and
 //! the coordination number, with a bias that differs from shape to shape.
 //!
-//! The rule: the capsule-level contacts of one body pair (or one body and one wall) are
-//! grouped into physical contacts, deepest overlap first: a contact joins the first deeper one
-//! whose point is within [`MERGE_DISTANCE_RADII`] capsule radii of its own and whose normal is
-//! within [`MERGE_ANGLE_DEG`] of its own; otherwise it starts a physical contact of its own.
-//! Each physical contact is carried by its deepest capsule contact alone ("deepest overlap
-//! wins": the deepest pair is the one whose surfaces interpenetrate where the union's surface
-//! is, the others are buried caps of the same joint), with one tangential spring that every
-//! member of the group keeps a copy of, so the spring survives when another member becomes
-//! the deepest. Between two bodies, members nearly as deep as the deepest (within
-//! [`MERGE_BLEND_FRACTION`]) lend it their normal and point, weighted, so that the force turns
-//! smoothly across the crease where two capsules of a body overlap ([`blended`]); a wall
-//! contact keeps its deepest cap's geometry. Contacts that are far apart or face different
-//! ways (an arm resting in the crotch between two arms of another body touches both arms:
-//! normals ~70° apart) stay separate physical contacts.
+//! The rule has two parts, one for the forces and one for the count.
 //!
-//! The order is deterministic (depth, then the members' order in the list), so the result does
-//! not depend on threads or on when the neighbour list was built.
+//! **Forces: soft weights.** Every capsule-level contact `c` of one body pair (or one body and
+//! one wall) computes its own force `F_c` (its own overlap, normal, point and tangential
+//! spring) and applies `w_c · F_c`, with
+//!
+//! `w_c = 1 / (1 + Σ_{d ≠ c} m·R / (1 + (1 − m)·R))`, `R = (δ_d / δ_c)^p`, `m = m(c, d)`,
+//!
+//! with `p` = [`MERGE_DEPTH_EXPONENT`], where `δ` is the overlap and `m(c, d) ∈ [0, 1]` says
+//! how much `c` and `d` are one touch: 1 when their points are close and their normals agree,
+//! 0 when they are far apart or face different ways, smooth in between ([`membership`]). For
+//! two members this is `w_c = 1 − m·(1 − s_c)` with `s_c = 1 / (1 + R)` the share `c` would
+//! have in a full merge: the membership interpolates between two contacts (`m` = 0) and one
+//! (`m` = 1), and never takes more than `m` of a member's force however much deeper the other
+//! is (a plain `1 / (1 + Σ m·R)` would: at 50° to a member 1.25× deeper, `m` = 0.19 left a
+//! weight of 0.02 where the hard rule gave 1, and cost the AR 1.1 near-sphere bed 0.4 of its
+//! coordination number). So a touch seen by `n` equal capsule
+//! pairs (a tetrapod's centre joint on a plane: 4 caps at one point) applies its force once
+//! (`n` weights of `1/n`), a buried cap (overlap 0.7 of the deepest) weighs 2·10⁻⁴ ("deepest
+//! overlap wins", but never by a switch), a contact far from every other weighs 1, and two
+//! contacts half-way between one touch and two weigh between. Each weight is a continuous
+//! function of the geometry, with no threshold and no order: the force field has no jump when
+//! a member crosses an angle or a distance limit, nor when two members swap depth. The
+//! earlier rule (the deepest member of a group alone, groups by a hard 45° and one-radius
+//! limit) switched a member's whole force on and off at a limit: a body pressed onto a
+//! contact whose normal sat at 45.001° from a deeper one chattered forever, as the 22 N member
+//! joined and left every few steps (docs/dem.md, "session 14"). Where two capsules of
+//! a body overlap (a crease in the union's surface), the weights hand the force from one to
+//! the other across a band of about ±10 % in overlap, smoothly.
+//!
+//! **Count: hard groups.** What a user counts (the physical contacts of P(f), k and the
+//! coordination number, and the contact records) are groups ([`resolve`]): deepest first, a
+//! contact joins the first deeper group leader whose point is within [`MERGE_DISTANCE_RADII`]
+//! capsule radii of its own and whose normal is within [`MERGE_ANGLE_DEG`] of its own;
+//! otherwise it leads a group of its own. A group's force is the sum of its members' weighted
+//! forces, its point and normal their weighted means, its overlap its leader's. The count
+//! jumps by one where a member crosses a limit; the forces do not.
+//!
+//! **Springs.** Each member keeps its own tangential spring (its own slot), advanced by its own
+//! motion and capped by its own normal force; one that has just started touching takes its
+//! group's (the leader's, or for a new leader the first member that has one), so a touch
+//! keeps its friction when the deepest member changes.
+//!
+//! Contacts that are far apart or face different ways (an arm resting in the crotch between
+//! two arms of another body touches both arms: normals ~70° apart) stay separate.
+//!
+//! Everything is in the members' list order: the result does not depend on threads or on
+//! when the neighbour list was built.
 
 use crate::dem::Vec3;
 
 /// Capsule contacts of one body pair whose points are closer than this many (smaller) capsule
-/// radii, and whose normals agree within [`MERGE_ANGLE_DEG`], are one physical contact.
+/// radii, and whose normals agree within [`MERGE_ANGLE_DEG`], are one physical contact (the
+/// count; the middle of the soft distance band of the forces).
 pub const MERGE_DISTANCE_RADII: f64 = 1.0;
-/// Largest angle between the normals of capsule contacts that are one physical contact, °.
+/// Largest angle between the normals of capsule contacts that are one physical contact, °
+/// (the count; the middle of the soft angle band of the forces).
 pub const MERGE_ANGLE_DEG: f64 = 45.0;
+/// Half width of the angle band of [`membership`], °: members are fully one touch below
+/// `MERGE_ANGLE_DEG − this` and fully apart above `MERGE_ANGLE_DEG + this`.
+pub const MERGE_ANGLE_BAND_DEG: f64 = 10.0;
+/// Half width of the distance band of [`membership`], as a fraction of the reach
+/// (`MERGE_DISTANCE_RADII` radii): fully one touch within `1 − this` of the reach, fully
+/// apart beyond `1 + this`.
+pub const MERGE_DISTANCE_BAND: f64 = 0.25;
+/// The exponent `p` of the soft weights: how sharply the deeper member of one touch takes the
+/// force. A member at 0.75 of the other's overlap weighs 10⁻³ of it, at 0.9 weighs 8 %, at a
+/// tie half. Larger makes the hand-over steeper (a stiffer force field across a crease, so a
+/// shorter stable step); smaller lets buried caps soften the contact.
+pub const MERGE_DEPTH_EXPONENT: i32 = 24;
 
-/// Members of a physical contact at least this close to the deepest one's overlap (as a
-/// fraction of it) share the contact's normal and point: the weight of a member rises
-/// smoothly from 0 at `1 − MERGE_BLEND_FRACTION` of the deepest overlap to 1 at a tie.
-///
-/// Why: where two capsules of a body overlap, the union's surface has a crease, and the
-/// deepest-wins normal jumps across it (10° and more between the members of a near-sphere of
-/// four short capsules). A body pressed into the crease then sees its force turn every step
-/// as the lead passes back and forth: a step-to-step oscillation that no time step resolves
-/// (the jump is a kink in the force field), that the kinetic energy of the mean velocity
-/// hides, and that kept the unbalanced force of a loaded bed of AR 1.1 tetrapods at 3–5 %
-/// for as long as it ran (docs/dem.md, "The crease"). Blending makes the force continuous
-/// across the crease; the overlap (and so the force magnitude) stays the deepest member's.
-pub const MERGE_BLEND_FRACTION: f64 = 0.25;
+/// A member that is not its group's leader and weighs less than this applies no force and
+/// takes its leader's spring (a buried cap at < 0.56 of a deepest member's overlap): a saving
+/// of the force law, at a cost of at most this fraction of the contact's force where a member
+/// crosses it (the rule of sessions ≤ 13 switched whole members on and off).
+pub const MERGE_SKIP_WEIGHT: f64 = 1e-6;
 
-/// The weight of a member of overlap `overlap` in a physical contact whose deepest member
-/// overlaps `deepest` (0 below the blend band, 1 at a tie, smoothstep between).
 #[inline]
-pub fn blend_weight(overlap: f64, deepest: f64) -> f64 {
-    if deepest <= 0.0 {
-        return 0.0;
-    }
-    let u =
-        ((overlap / deepest - (1.0 - MERGE_BLEND_FRACTION)) / MERGE_BLEND_FRACTION).clamp(0.0, 1.0);
+fn smoothstep(u: f64) -> f64 {
+    let u = u.clamp(0.0, 1.0);
     u * u * (3.0 - 2.0 * u)
 }
 
-/// The normal and point of the physical contact carried by candidate `w`: the weighted mean
-/// of its members' ([`blend_weight`]), or `None` when no other member is in the blend band
-/// (then the deepest member's own geometry is exact and is kept as it is).
+/// How much capsule contacts `a` and `b` are one touch: 1 when their points are within
+/// `1 − MERGE_DISTANCE_BAND` of the reach and their normals within `MERGE_ANGLE_DEG −
+/// MERGE_ANGLE_BAND_DEG`, 0 beyond `1 + MERGE_DISTANCE_BAND` or `MERGE_ANGLE_DEG +
+/// MERGE_ANGLE_BAND_DEG`, smoothstep in distance and in the normals' cosine between, the
+/// product of the two. Symmetric; C¹ in the geometry.
 #[inline]
-pub fn blended(cands: &[Candidate], winner_of: &[usize], w: usize) -> Option<(Vec3, Vec3)> {
-    let deepest = cands[w].overlap;
-    // Below the band's edge a member weighs nothing: skip it before any division.
-    let edge = (1.0 - MERGE_BLEND_FRACTION) * deepest;
-    let mut any = false;
-    let (mut n, mut p, mut sum) = (cands[w].normal, cands[w].point, 1.0);
-    for (c, cand) in cands.iter().enumerate() {
-        if c == w || winner_of[c] != w || cand.overlap <= edge {
-            continue;
-        }
-        let k = blend_weight(cand.overlap, deepest);
-        if k > 0.0 {
-            any = true;
-            n += cand.normal * k;
-            p += cand.point * k;
-            sum += k;
+pub fn membership(a: &Candidate, b: &Candidate) -> f64 {
+    membership_in(&Bands::new(), a, b)
+}
+
+/// The cosines of the angle band's edges, computed once per group.
+struct Bands {
+    cos_in: f64,
+    cos_out: f64,
+}
+
+impl Bands {
+    fn new() -> Self {
+        Bands {
+            cos_in: (MERGE_ANGLE_DEG - MERGE_ANGLE_BAND_DEG).to_radians().cos(),
+            cos_out: (MERGE_ANGLE_DEG + MERGE_ANGLE_BAND_DEG).to_radians().cos(),
         }
     }
-    if !any {
-        return None;
+}
+
+#[inline]
+fn membership_in(bands: &Bands, a: &Candidate, b: &Candidate) -> f64 {
+    let reach = MERGE_DISTANCE_RADII * a.radius.min(b.radius);
+    let (near, far) = (
+        (1.0 - MERGE_DISTANCE_BAND) * reach,
+        (1.0 + MERGE_DISTANCE_BAND) * reach,
+    );
+    let d2 = (a.point - b.point).norm_squared();
+    if d2 >= far * far {
+        return 0.0;
     }
-    let nn = n.norm();
-    // Opposed normals cannot share a contact (the merge angle is 45°), so nn > 0.
-    Some((if nn > 0.0 { n / nn } else { cands[w].normal }, p / sum))
+    let cos = a.normal.dot(&b.normal);
+    if cos <= bands.cos_out {
+        return 0.0;
+    }
+    let by_angle = if cos >= bands.cos_in {
+        1.0
+    } else {
+        smoothstep((cos - bands.cos_out) / (bands.cos_in - bands.cos_out))
+    };
+    let by_distance = if d2 <= near * near {
+        1.0
+    } else {
+        smoothstep((far - d2.sqrt()) / (far - near))
+    };
+    by_angle * by_distance
+}
+
+/// The soft weight of every candidate (see the module's rule), in `weight` (cleared first).
+/// Each lies in (0, 1]; a candidate with no other near it weighs exactly 1.
+pub fn soft_weights(cands: &[Candidate], weight: &mut Vec<f64>) {
+    weight.clear();
+    let bands = Bands::new();
+    for (c, me) in cands.iter().enumerate() {
+        let mut sum = 1.0;
+        for (d, other) in cands.iter().enumerate() {
+            if d == c {
+                continue;
+            }
+            let m = membership_in(&bands, me, other);
+            if m > 0.0 {
+                // Overlaps are > 0, so the ratio is finite; it may be +∞ for a far deeper
+                // member, whose term is then its limit m / (1 − m) (or +∞ at m = 1).
+                let r = (other.overlap / me.overlap).powi(MERGE_DEPTH_EXPONENT);
+                sum += if r.is_finite() {
+                    m * r / (1.0 + (1.0 - m) * r)
+                } else {
+                    m / (1.0 - m)
+                };
+            }
+        }
+        weight.push(1.0 / sum);
+    }
 }
 
 /// A capsule-level contact as the merge rule sees it.
@@ -170,49 +251,112 @@ mod tests {
         assert_eq!(w, vec![1, 1, 1, 1]);
     }
 
+    /// The weights' closed forms: `n` equal members weigh `1/n` each (the force applied
+    /// once); a lone contact 1; a buried cap at 0.7 of the deepest `1/(1 + (1/0.7)^24)`.
     #[test]
-    fn the_blend_weight_rises_smoothly_from_the_band_edge_to_a_tie() {
-        // Smoothstep over [1 − MERGE_BLEND_FRACTION, 1] of the deepest overlap.
-        let edge = 1.0 - MERGE_BLEND_FRACTION;
-        assert_eq!(blend_weight(0.5 * edge, 1.0), 0.0);
-        assert_eq!(blend_weight(edge, 1.0), 0.0);
-        assert_eq!(blend_weight(1.0, 1.0), 1.0);
-        assert!((blend_weight(1.0 - 0.5 * MERGE_BLEND_FRACTION, 1.0) - 0.5).abs() < 1e-12);
-        // Scale-free and monotone.
-        let mut last = 0.0;
-        for i in 0..=100 {
-            let r = edge + MERGE_BLEND_FRACTION * i as f64 / 100.0;
-            let w = blend_weight(r * 3e-5, 3e-5);
-            assert!(w >= last && w <= 1.0);
-            last = w;
-        }
+    fn equal_members_share_one_force_and_a_buried_cap_weighs_next_to_nothing() {
+        let mut w = Vec::new();
+        let c: Vec<Candidate> = (0..4)
+            .map(|_| cand(0.3, Vec3::z(), Vec3::zeros()))
+            .collect();
+        soft_weights(&c, &mut w);
+        assert!(w.iter().all(|&x| (x - 0.25).abs() < 1e-15), "{w:?}");
+        soft_weights(&c[..1], &mut w);
+        assert_eq!(w, vec![1.0]);
+        let c = vec![
+            cand(1.0, Vec3::z(), Vec3::zeros()),
+            cand(0.7, Vec3::z(), Vec3::new(0.1, 0.0, 0.0)),
+        ];
+        soft_weights(&c, &mut w);
+        let buried = 1.0 / (1.0 + (1.0f64 / 0.7).powi(MERGE_DEPTH_EXPONENT));
+        let deepest = 1.0 / (1.0 + 0.7f64.powi(MERGE_DEPTH_EXPONENT));
+        assert!((w[1] - buried).abs() < 1e-15 && buried < 2e-4, "{w:?}");
+        assert!((w[0] - deepest).abs() < 1e-15, "{w:?}");
+        // Half one touch: never less than 1 − m of the force, however much deeper the other.
+        let t = 50f64.to_radians();
+        let c = vec![
+            cand(1.0, Vec3::z(), Vec3::zeros()),
+            cand(1e-3, Vec3::new(t.sin(), 0.0, t.cos()), Vec3::zeros()),
+        ];
+        let m = membership(&c[0], &c[1]);
+        soft_weights(&c, &mut w);
+        assert!(
+            m > 0.1 && m < 0.3 && (w[1] - (1.0 - m)).abs() < 1e-12,
+            "{m} {w:?}"
+        );
+        // Far apart or facing away: two contacts of full weight.
+        let c = vec![
+            cand(1.0, Vec3::z(), Vec3::zeros()),
+            cand(0.7, Vec3::z(), Vec3::new(1.3, 0.0, 0.0)),
+            cand(0.7, Vec3::x(), Vec3::zeros()),
+        ];
+        soft_weights(&c, &mut w);
+        assert_eq!(w, vec![1.0, 1.0, 1.0]);
     }
 
+    /// What the earlier rule switched at 45°, the weights cross smoothly: a member's weight
+    /// as its normal turns from 30° to 60° from the deeper one's (overlaps 1 and 0.9, points
+    /// close) rises monotonically from the merged value to 1 over the 20° band, by at most
+    /// 3 % of that range per 0.1° (the steepest, near the band's outer edge, is 1.9 %: a
+    /// switch would be 100 %); across the distance limit (a band of ±25 % of the reach) by at
+    /// most 12 % of the range per 1 % of the reach (the steepest is 8 %, near the band's outer
+    /// edge, where the deeper member's (1/0.9)^24 = 12.6 amplifies a small membership).
     #[test]
-    fn a_lone_deepest_keeps_its_geometry_and_a_tie_takes_the_bisector() {
-        let n0 = Vec3::new(0.3f64.sin(), 0.0, 0.3f64.cos());
-        let n1 = Vec3::new(-(0.3f64.sin()), 0.0, 0.3f64.cos());
-        let (p0, p1) = (Vec3::new(0.2, 0.0, 0.0), Vec3::new(-0.2, 0.0, 0.0));
-        // One member far out of the band: no blend.
-        let c = vec![cand(0.1, n0, p0), cand(0.05, n1, p1)];
-        let mut w = vec![0; 2];
-        resolve(&c, &mut w, &mut MergeScratch::default());
-        assert_eq!(w, vec![0, 0]);
-        assert!(blended(&c, &w, 0).is_none());
-        // A tie: the bisector and the midpoint.
-        let c = vec![cand(0.1, n0, p0), cand(0.1, n1, p1)];
-        resolve(&c, &mut w, &mut MergeScratch::default());
-        let (n, p) = blended(&c, &w, 0).expect("a tie blends");
-        assert!(
-            (n - Vec3::z()).norm() < 1e-12 && p.norm() < 1e-12,
-            "{n:?} {p:?}"
-        );
-        // A member of another physical contact never enters the blend.
-        let far = cand(0.1, n1, Vec3::new(5.0, 0.0, 0.0));
-        let c = vec![cand(0.1, n0, p0), far];
-        resolve(&c, &mut w, &mut MergeScratch::default());
-        assert_eq!(w, vec![0, 1]);
-        assert!(blended(&c, &w, 0).is_none() && blended(&c, &w, 1).is_none());
+    fn a_weight_crosses_the_angle_and_distance_limits_without_a_jump() {
+        let mut w = Vec::new();
+        let at = |deg: f64, x: f64, w: &mut Vec<f64>| {
+            let t = deg.to_radians();
+            let c = vec![
+                cand(1.0, Vec3::z(), Vec3::zeros()),
+                cand(
+                    0.9,
+                    Vec3::new(t.sin(), 0.0, t.cos()),
+                    Vec3::new(x, 0.0, 0.0),
+                ),
+            ];
+            soft_weights(&c, w);
+            w[1]
+        };
+        let merged = 1.0 / (1.0 + (1.0f64 / 0.9).powi(MERGE_DEPTH_EXPONENT));
+        assert!((at(30.0, 0.0, &mut w) - merged).abs() < 1e-15);
+        assert_eq!(at(60.0, 0.0, &mut w), 1.0);
+        let mut last = at(30.0, 0.0, &mut w);
+        for i in 1..=300 {
+            let now = at(30.0 + 0.1 * i as f64, 0.0, &mut w);
+            assert!(
+                now >= last && now - last < 0.03 * (1.0 - merged),
+                "{i}: {last} → {now}"
+            );
+            last = now;
+        }
+        let mut last = at(0.0, 0.5, &mut w);
+        assert!((last - merged).abs() < 1e-15);
+        for i in 1..=100 {
+            let now = at(0.0, 0.5 + 0.01 * i as f64, &mut w);
+            assert!(
+                now >= last && now - last < 0.12 * (1.0 - merged),
+                "{i}: {last} → {now}"
+            );
+            last = now;
+        }
+        assert_eq!(last, 1.0);
+    }
+
+    /// Two members swapping depth change no applied force by a jump: the sum of the weighted
+    /// overlaps (the normal force's measure) is continuous through the tie.
+    #[test]
+    fn two_members_swap_depth_without_a_jump() {
+        let mut w = Vec::new();
+        let total = |a: f64, w: &mut Vec<f64>| {
+            let c = vec![
+                cand(a, Vec3::z(), Vec3::zeros()),
+                cand(1.0, Vec3::new(0.3, 0.0, 1.0), Vec3::new(0.2, 0.0, 0.0)),
+            ];
+            soft_weights(&c, w);
+            w[0] * a + w[1] * 1.0
+        };
+        let (below, above) = (total(1.0 - 1e-9, &mut w), total(1.0 + 1e-9, &mut w));
+        assert!((above - below).abs() < 1e-8, "{below} {above}");
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! its deepest member with the group's shared tangential spring. Each item writes only its own
 //! slots, so the pass is bit-identical for any thread count.
 
-use super::merge::{Candidate, MergeScratch, blended, resolve};
+use super::merge::{Candidate, MERGE_SKIP_WEIGHT, MergeScratch, resolve, soft_weights};
 use super::{Kin, Sim};
 use crate::dem::Vec3;
 use crate::dem::body::{BodyCapsule, BodyTemplate};
@@ -54,6 +54,10 @@ pub(crate) struct GroupScratch {
     cands: Vec<Candidate>,
     member_of: Vec<usize>,
     winner_of: Vec<usize>,
+    /// Each candidate's soft weight ([`soft_weights`]).
+    weight: Vec<f64>,
+    /// Per group leader (indexed like `cands`): Σ w·normal, Σ w·point, Σ w, Σ w·elastic.
+    sums: Vec<(Vec3, Vec3, f64, f64)>,
     merge: MergeScratch,
 }
 
@@ -435,55 +439,120 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     if s.cands.is_empty() {
         return;
     }
-    s.winner_of.clear();
-    if coef.merge {
-        s.winner_of.resize(s.cands.len(), 0);
-        resolve(&s.cands, &mut s.winner_of, &mut s.merge);
-    } else {
-        s.winner_of.extend(0..s.cands.len());
-    }
-    for w in 0..s.cands.len() {
-        if s.winner_of[w] != w {
-            continue;
-        }
-        let mw = s.member_of[w];
-        // The group's spring: every member that touched last step holds a copy; a member that
-        // has just started touching holds none, so take the first non-zero copy.
-        let mut h = Vec3::zeros();
-        if FRIC {
-            h = hc[mw];
-            if h == Vec3::zeros() {
-                for (c, &win) in s.winner_of.iter().enumerate() {
-                    let hm = hc[s.member_of[c]];
-                    if win == w && hm != Vec3::zeros() {
-                        h = hm;
-                        break;
-                    }
-                }
-            }
-        }
+    if s.cands.len() == 1 {
+        // One touching member (most groups): its own contact, nothing to weigh.
+        let mw = s.member_of[0];
         let (i, j) = pc[mw];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
-        let mut geometry = s.geometry[w];
-        if coef.merge && s.cands.len() > 1 {
-            if let Some((normal, point)) = blended(&s.cands, &s.winner_of, w) {
-                geometry.normal = normal;
-                geometry.point = point;
-            }
-        }
+        let mut h = if FRIC { hc[mw] } else { Vec3::zeros() };
+        let geometry = s.geometry[0];
         let (ratio, elastic) =
             pair_force::<FRIC, ROT>(&geometry, ci, cj, ki, kj, coef, dt, &mut h, &mut oc[mw]);
         if FRIC {
-            for (c, &win) in s.winner_of.iter().enumerate() {
-                if win == w {
-                    hc[s.member_of[c]] = h;
-                }
-            }
+            hc[mw] = h;
         }
         on(PhysicalContact {
             pair: first + mw,
             geometry,
             ratio,
+            elastic,
+            force: oc[mw].f,
+        });
+        return;
+    }
+    let n = s.cands.len();
+    s.winner_of.clear();
+    s.weight.clear();
+    if coef.merge {
+        s.winner_of.resize(n, 0);
+        resolve(&s.cands, &mut s.winner_of, &mut s.merge);
+        soft_weights(&s.cands, &mut s.weight);
+    } else {
+        s.winner_of.extend(0..n);
+        s.weight.resize(n, 1.0);
+    }
+    if FRIC {
+        // A member that has just started touching holds no spring: it takes its group's, so a
+        // touch keeps its friction when another member becomes the deepest. Leaders first
+        // (from the first member that holds one), then the members (from their leader).
+        for w in 0..n {
+            if s.winner_of[w] == w && hc[s.member_of[w]] == Vec3::zeros() {
+                if let Some(c) =
+                    (0..n).find(|&c| s.winner_of[c] == w && hc[s.member_of[c]] != Vec3::zeros())
+                {
+                    hc[s.member_of[w]] = hc[s.member_of[c]];
+                }
+            }
+        }
+        for c in 0..n {
+            let w = s.winner_of[c];
+            if w != c && hc[s.member_of[c]] == Vec3::zeros() {
+                hc[s.member_of[c]] = hc[s.member_of[w]];
+            }
+        }
+    }
+    s.sums.clear();
+    s.sums.resize(n, (Vec3::zeros(), Vec3::zeros(), 0.0, 0.0));
+    // Every member applies its own force times its weight; a group's sum goes into its
+    // leader's slot (one non-zero slot per physical contact, as the sleeping pass counts them).
+    let mut skipped = false;
+    for c in 0..n {
+        let wt = s.weight[c];
+        let w = s.winner_of[c];
+        if wt < MERGE_SKIP_WEIGHT && w != c {
+            skipped = true;
+            continue;
+        }
+        let m = s.member_of[c];
+        let (i, j) = pc[m];
+        let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
+        let mut h = if FRIC { hc[m] } else { Vec3::zeros() };
+        let mut o = PairOut::default();
+        let g = &s.geometry[c];
+        let (_, elastic) = pair_force::<FRIC, ROT>(g, ci, cj, ki, kj, coef, dt, &mut h, &mut o);
+        if FRIC {
+            hc[m] = h;
+        }
+        let lead = &mut oc[s.member_of[w]];
+        lead.f += o.f * wt;
+        if ROT {
+            lead.ti += o.ti * wt;
+            lead.tj += o.tj * wt;
+        }
+        let sum = &mut s.sums[w];
+        sum.0 += g.normal * wt;
+        sum.1 += g.point * wt;
+        sum.2 += wt;
+        sum.3 += elastic * wt;
+    }
+    if FRIC && skipped {
+        for c in 0..n {
+            let w = s.winner_of[c];
+            if s.weight[c] < MERGE_SKIP_WEIGHT && w != c {
+                hc[s.member_of[c]] = hc[s.member_of[w]];
+            }
+        }
+    }
+    for w in 0..n {
+        if s.winner_of[w] != w {
+            continue;
+        }
+        let mw = s.member_of[w];
+        let (i, j) = pc[mw];
+        let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
+        let (nsum, psum, wsum, elastic) = s.sums[w];
+        let mut geometry = s.geometry[w];
+        let nn = nsum.norm();
+        // Members of one group face within 45° of their leader, so the mean normal is > 0.
+        if nn > 0.0 {
+            geometry.normal = nsum / nn;
+        }
+        geometry.point = psum / wsum;
+        on(PhysicalContact {
+            pair: first + mw,
+            geometry,
+            // The leader is the group's deepest member.
+            ratio: (ci.radius + cj.radius - geometry.distance) / (2.0 * ci.radius.min(cj.radius)),
             elastic,
             force: oc[mw].f,
         });
