@@ -191,8 +191,9 @@ pub(crate) struct LawCoefficients {
     pub mu: f64,
     pub mu_wall: f64,
     /// Capsule contacts of one body pair (one body and one wall) are merged into physical
-    /// contacts ([`crate::dem::sim::merge`]); false: every capsule contact is its own, with its
-    /// own spring, as engines of glued spheres have them ([`crate::dem::SimParams`]).
+    /// contacts ([`crate::dem::sim::merge`]: weighted forces, counted once); false: every
+    /// capsule contact is its own, with its full force, as engines of glued spheres have them
+    /// ([`crate::dem::SimParams`]).
     pub merge: bool,
 }
 

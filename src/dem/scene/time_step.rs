@@ -2,9 +2,11 @@
 //!
 //! The step is SPEC's `tcol / tcol_steps` (or a fixed `dt_s`) for the lightest body pair; it
 //! must stay below the integrator's stability limit, taken from the *undamped* collision time
-//! of one contact spring `kn/2` between the lightest pair. One physical contact is one spring
-//! since capsule-pair contacts of a body pair are merged (issue 12; before, a touch at a cap
-//! shared by four capsules was four springs in parallel and needed half the step).
+//! of one contact spring `kn/2` between the lightest pair. One physical contact is one spring's
+//! stiffness since capsule-pair contacts of a body pair are merged (issue 12; before, a touch
+//! at a cap shared by four capsules was four springs in parallel and needed half the step):
+//! the weights of the members of one touch sum to 1, and two members half one touch and half
+//! two weigh less than two separate contacts ([`crate::dem::sim::merge`]).
 
 use super::BodySpec;
 use super::profile::SceneConfig;

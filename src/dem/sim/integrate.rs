@@ -297,7 +297,8 @@ impl BodyCtx<'_> {
         let k = self.k;
         let nw = self.walls.len();
         let dt = self.dt;
-        let mut wall_scratch = WallScratch::default();
+        // The thread's wall buffers, kept across chunks and steps (handed back below).
+        let mut wall_scratch = WALL_SCRATCH.take();
         for (bl, (kb, bd)) in kin.iter_mut().zip(bodies.iter_mut()).enumerate() {
             let b = first + bl;
             let (s0, s1) = (self.nl_start[b] as usize, self.nl_start[b + 1] as usize);
@@ -584,7 +585,13 @@ impl BodyCtx<'_> {
                 st.disp2 = st.disp2.max(d2);
             }
         }
+        WALL_SCRATCH.set(wall_scratch);
     }
+}
+
+thread_local! {
+    /// Each body-pass thread's wall-merge buffers ([`WallScratch`]).
+    static WALL_SCRATCH: std::cell::Cell<WallScratch> = std::cell::Cell::new(WallScratch::default());
 }
 
 /// Places a body's capsules in the world.

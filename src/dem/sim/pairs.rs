@@ -46,6 +46,12 @@ pub(super) struct PairChunkStats {
     pub contact_ends: u32,
 }
 
+thread_local! {
+    /// Each pair-pass thread's group buffers ([`GroupScratch`]).
+    static GROUP_SCRATCH: std::cell::RefCell<GroupScratch> =
+        std::cell::RefCell::new(GroupScratch::default());
+}
+
 /// Reused buffers of a group.
 #[derive(Default)]
 pub(crate) struct GroupScratch {
@@ -97,7 +103,6 @@ impl Sim {
                     st: &mut PairChunkStats| {
             *st = PairChunkStats::default();
             let pc = &pairs[start..start + oc.len()];
-            let mut scratch = GroupScratch::default();
             let mut on = |p: PhysicalContact| {
                 st.contacts += 1;
                 st.elastic += p.elastic;
@@ -115,32 +120,25 @@ impl Sim {
             };
             // The model's branches are taken once per item, not per pair.
             macro_rules! run {
-                ($fric:literal, $rot:literal, $one:literal) => {
+                ($scratch:ident, $fric:literal, $rot:literal, $one:literal) => {
                     eval_pairs::<$fric, $rot, $one>(
-                        pc,
-                        oc,
-                        hc,
-                        lc,
-                        caps,
-                        half,
-                        kin,
-                        &coef,
-                        dt,
-                        &mut scratch,
-                        balance,
-                        lanes,
+                        pc, oc, hc, lc, caps, half, kin, &coef, dt, $scratch, balance, lanes,
                         &mut on,
                     )
                 };
             }
-            let (frozen, frozen_force) = match (fric, rot, one) {
-                (true, _, false) => run!(true, true, false),
-                (true, _, true) => run!(true, true, true),
-                (false, true, false) => run!(false, true, false),
-                (false, true, true) => run!(false, true, true),
-                (false, false, false) => run!(false, false, false),
-                (false, false, true) => run!(false, false, true),
-            };
+            // The group buffers are the thread's, kept across items and steps: ~40 items a
+            // step each allocating seven small vectors cost the pour's allocator every step.
+            // (No item runs inside another on one thread, so the borrow never nests.)
+            let (frozen, frozen_force) =
+                GROUP_SCRATCH.with_borrow_mut(|s| match (fric, rot, one) {
+                    (true, _, false) => run!(s, true, true, false),
+                    (true, _, true) => run!(s, true, true, true),
+                    (false, true, false) => run!(s, false, true, false),
+                    (false, true, true) => run!(s, false, true, true),
+                    (false, false, false) => run!(s, false, false, false),
+                    (false, false, true) => run!(s, false, false, true),
+                });
             st.contacts += frozen;
             st.contact_force += 2.0 * frozen_force;
             st.contact_ends += 2 * frozen;
