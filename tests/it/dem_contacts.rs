@@ -299,6 +299,28 @@ fn with_merging_off_every_capsule_contact_is_a_spring_of_its_own() {
     }
 }
 
+/// A two-lobe body (template 0) at rest at the origin, beside a sphere (template 1) yet to be
+/// placed: the simulation, the lobe centres in the world (the template may have turned them
+/// into its principal frame), the unit vector along the lobes and one across them.
+fn two_lobes_at_rest(templates: Vec<BodyTemplate>) -> (Sim, [Vec3; 2], Vec3, Vec3) {
+    let mut sim = Sim::new(
+        params(ContactLaw::SPEC_COMPRESS, 1e-7, 0.0),
+        templates,
+        vec![],
+    )
+    .unwrap();
+    at_rest(&mut sim, 0, Vec3::zeros());
+    let caps = sim.body_capsules(0);
+    let lobes = [caps[0].a, caps[1].a];
+    let along = (lobes[1] - lobes[0]).normalize();
+    let up = if along.z.abs() < 0.9 {
+        along.cross(&Vec3::z()).cross(&along).normalize()
+    } else {
+        along.cross(&Vec3::x()).normalize()
+    };
+    (sim, lobes, along, up)
+}
+
 /// A sphere on a "peanut" (two overlapping cap spheres of one body, radius `r`, centres
 /// 1.2 r apart): the sphere (same radius) at `x_over_r` × r along the peanut from its waist,
 /// its centre 1.99 r from both lobe centres at the waist. Returns the contact records, the
@@ -318,22 +340,7 @@ fn peanut_contacts(x_over_r: f64) -> (Vec<aggfab::dem::ContactRecord>, [Vec3; 2]
         .unwrap();
         vec![peanut, template(ShapeKind::Sphere, 1.0, 2.0 * r_mm)]
     });
-    let mut sim = Sim::new(
-        params(ContactLaw::SPEC_COMPRESS, 1e-7, 0.0),
-        templates.clone(),
-        vec![],
-    )
-    .unwrap();
-    at_rest(&mut sim, 0, Vec3::zeros());
-    // The lobes in the world (the template may have turned them into its principal frame).
-    let caps = sim.body_capsules(0);
-    let lobes = [caps[0].a, caps[1].a];
-    let along = (lobes[1] - lobes[0]).normalize();
-    let up = if along.z.abs() < 0.9 {
-        along.cross(&Vec3::z()).cross(&along).normalize()
-    } else {
-        along.cross(&Vec3::x()).normalize()
-    };
+    let (mut sim, lobes, along, up) = two_lobes_at_rest(templates.clone());
     let r = r_mm * 1e-3;
     let mid = (lobes[0] + lobes[1]) * 0.5;
     let h = ((1.99 * r).powi(2) - (0.6 * r).powi(2)).sqrt();
@@ -411,21 +418,7 @@ fn waist_force(spacing_over_r: f64) -> (Vec3, usize) {
     )
     .unwrap();
     let templates = vec![body, template(ShapeKind::Sphere, 1.0, 2.0 * r_mm)];
-    let mut sim = Sim::new(
-        params(ContactLaw::SPEC_COMPRESS, 1e-7, 0.0),
-        templates,
-        vec![],
-    )
-    .unwrap();
-    at_rest(&mut sim, 0, Vec3::zeros());
-    let caps = sim.body_capsules(0);
-    let lobes = [caps[0].a, caps[1].a];
-    let along = (lobes[1] - lobes[0]).normalize();
-    let up = if along.z.abs() < 0.9 {
-        along.cross(&Vec3::z()).cross(&along).normalize()
-    } else {
-        along.cross(&Vec3::x()).normalize()
-    };
+    let (mut sim, lobes, _, up) = two_lobes_at_rest(templates);
     let r = r_mm * 1e-3;
     let half = 0.5 * (lobes[1] - lobes[0]).norm();
     let at = (lobes[0] + lobes[1]) * 0.5 + up * ((1.99 * r).powi(2) - half * half).sqrt();
