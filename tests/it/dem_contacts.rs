@@ -299,6 +299,21 @@ fn with_merging_off_every_capsule_contact_is_a_spring_of_its_own() {
     }
 }
 
+/// Templates: a body of two cap spheres of radius `r_mm` whose centres are `spacing_mm` apart,
+/// and a sphere of the same radius.
+fn two_lobes_and_a_sphere(spacing_mm: f64, r_mm: f64) -> Vec<BodyTemplate> {
+    use aggfab::geometry::Capsule;
+    let lobe = |x: f64| Capsule::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x, 0.0, 0.0), r_mm);
+    let body = BodyTemplate::from_capsules(
+        "lobes",
+        &[lobe(-0.5 * spacing_mm), lobe(0.5 * spacing_mm)],
+        1000.0,
+        Resolution::Standard,
+    )
+    .unwrap();
+    vec![body, template(ShapeKind::Sphere, 1.0, 2.0 * r_mm)]
+}
+
 /// A two-lobe body (template 0) at rest at the origin, beside a sphere (template 1) yet to be
 /// placed: the simulation, the lobe centres in the world (the template may have turned them
 /// into its principal frame), the unit vector along the lobes and one across them.
@@ -326,20 +341,9 @@ fn two_lobes_at_rest(templates: Vec<BodyTemplate>) -> (Sim, [Vec3; 2], Vec3, Vec
 /// its centre 1.99 r from both lobe centres at the waist. Returns the contact records, the
 /// lobe centres and the sphere's centre, m.
 fn peanut_contacts(x_over_r: f64) -> (Vec<aggfab::dem::ContactRecord>, [Vec3; 2], Vec3) {
-    use aggfab::geometry::Capsule;
     static TEMPLATES: std::sync::OnceLock<Vec<BodyTemplate>> = std::sync::OnceLock::new();
     let r_mm = 3.0;
-    let templates = TEMPLATES.get_or_init(|| {
-        let lobe = |x: f64| Capsule::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x, 0.0, 0.0), r_mm);
-        let peanut = BodyTemplate::from_capsules(
-            "peanut",
-            &[lobe(-0.6 * r_mm), lobe(0.6 * r_mm)],
-            1000.0,
-            Resolution::Standard,
-        )
-        .unwrap();
-        vec![peanut, template(ShapeKind::Sphere, 1.0, 2.0 * r_mm)]
-    });
+    let templates = TEMPLATES.get_or_init(|| two_lobes_and_a_sphere(1.2 * r_mm, r_mm));
     let (mut sim, lobes, along, up) = two_lobes_at_rest(templates.clone());
     let r = r_mm * 1e-3;
     let mid = (lobes[0] + lobes[1]) * 0.5;
@@ -406,18 +410,8 @@ fn a_sphere_in_the_crease_of_two_caps_feels_a_force_that_turns_smoothly() {
 /// centres are `spacing_over_r` × r apart, both lobes 1.99 r from the sphere's centre (a tie),
 /// and the number of physical contacts the records give. N, count.
 fn waist_force(spacing_over_r: f64) -> (Vec3, usize) {
-    use aggfab::geometry::Capsule;
     let r_mm = 3.0;
-    let s = spacing_over_r * r_mm;
-    let lobe = |x: f64| Capsule::new(Vec3::new(x, 0.0, 0.0), Vec3::new(x, 0.0, 0.0), r_mm);
-    let body = BodyTemplate::from_capsules(
-        "lobes",
-        &[lobe(-0.5 * s), lobe(0.5 * s)],
-        1000.0,
-        Resolution::Standard,
-    )
-    .unwrap();
-    let templates = vec![body, template(ShapeKind::Sphere, 1.0, 2.0 * r_mm)];
+    let templates = two_lobes_and_a_sphere(spacing_over_r * r_mm, r_mm);
     let (mut sim, lobes, _, up) = two_lobes_at_rest(templates);
     let r = r_mm * 1e-3;
     let half = 0.5 * (lobes[1] - lobes[0]).norm();
