@@ -73,7 +73,7 @@ pub const MERGE_ANGLE_BAND_DEG: f64 = 10.0;
 /// apart beyond `1 + this`.
 pub const MERGE_DISTANCE_BAND: f64 = 0.25;
 /// The exponent `p` of the soft weights: how sharply the deeper member of one touch takes the
-/// force. A member at 0.75 of the other's overlap weighs 10⁻³ of it, at 0.9 weighs 8 %, at a
+/// force. A member at 0.75 of the other's overlap weighs 10⁻³ of it, at 0.9 weighs 7 %, at a
 /// tie half. Larger makes the hand-over steeper (a stiffer force field across a crease, so a
 /// shorter stable step); smaller lets buried caps soften the contact.
 pub const MERGE_DEPTH_EXPONENT: i32 = 24;
