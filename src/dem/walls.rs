@@ -15,7 +15,10 @@ use super::Vec3;
 use super::law::{LawCoefficients, tangential_force};
 use super::neighbor::CapsuleWorld;
 use super::sim::Kin;
-use super::sim::merge::{Candidate, MERGE_SKIP_WEIGHT, MergeScratch, resolve, soft_weights};
+use super::sim::merge::{
+    Candidate, MergeScratch, adopt_springs, resolve, skipped, skipped_take_leaders_springs,
+    soft_weights,
+};
 use serde::{Deserialize, Serialize};
 
 /// Slack of [`Wall::clear_of`], m: far above the rounding of a body's placed cap centres
@@ -380,24 +383,8 @@ pub(crate) fn body_wall_contacts(
         s.weight.resize(n, 1.0);
     }
     if friction {
-        // A member that has just started touching takes its group's spring (as in the pair
-        // pass): leaders from their first member that holds one, members from their leader.
-        let at = |c: usize| idx(s.hits[c].0, s.hits[c].1);
-        for wi in 0..n {
-            if s.winner_of[wi] == wi && hist[at(wi)] == Vec3::zeros() {
-                if let Some(c) =
-                    (0..n).find(|&c| s.winner_of[c] == wi && hist[at(c)] != Vec3::zeros())
-                {
-                    hist[at(wi)] = hist[at(c)];
-                }
-            }
-        }
-        for c in 0..n {
-            let wi = s.winner_of[c];
-            if wi != c && hist[at(c)] == Vec3::zeros() {
-                hist[at(c)] = hist[at(wi)];
-            }
-        }
+        let hits = &s.hits;
+        adopt_springs(&s.winner_of, hist, |c| idx(hits[c].0, hits[c].1));
     }
     s.sums.clear();
     s.sums.resize(
@@ -411,11 +398,11 @@ pub(crate) fn body_wall_contacts(
             0.0,
         ),
     );
-    let mut skipped = false;
+    let mut any_skipped = false;
     for c in 0..n {
         let wt = s.weight[c];
-        if wt < MERGE_SKIP_WEIGHT && s.winner_of[c] != c {
-            skipped = true;
+        if skipped(&s.winner_of, &s.weight, c) {
+            any_skipped = true;
             continue;
         }
         let (slot, end, hit) = s.hits[c];
@@ -438,13 +425,9 @@ pub(crate) fn body_wall_contacts(
         sum.4 += wt;
         sum.5 += wall_elastic(coef, hit.overlap, &spring) * wt;
     }
-    if friction && skipped {
-        for c in 0..n {
-            let wi = s.winner_of[c];
-            if s.weight[c] < MERGE_SKIP_WEIGHT && wi != c {
-                hist[idx(s.hits[c].0, s.hits[c].1)] = hist[idx(s.hits[wi].0, s.hits[wi].1)];
-            }
-        }
+    if friction && any_skipped {
+        let hits = &s.hits;
+        skipped_take_leaders_springs(&s.winner_of, &s.weight, hist, |c| idx(hits[c].0, hits[c].1));
     }
     for wi in 0..n {
         if s.winner_of[wi] != wi {

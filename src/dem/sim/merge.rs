@@ -170,6 +170,50 @@ pub fn soft_weights(cands: &[Candidate], weight: &mut Vec<f64>) {
     }
 }
 
+/// Whether member `c` is left out of the force evaluation: not its group's leader and lighter
+/// than [`MERGE_SKIP_WEIGHT`].
+#[inline]
+pub fn skipped(winner_of: &[usize], weight: &[f64], c: usize) -> bool {
+    weight[c] < MERGE_SKIP_WEIGHT && winner_of[c] != c
+}
+
+/// Before the members' forces: a member that has just started touching holds no spring and
+/// takes its group's, so a touch keeps its friction when another member becomes the deepest.
+/// Leaders first (from the first member that holds one), then the members (from their
+/// leader). `slot(c)`: where candidate `c`'s spring lives in `springs`.
+pub fn adopt_springs(winner_of: &[usize], springs: &mut [Vec3], slot: impl Fn(usize) -> usize) {
+    let n = winner_of.len();
+    for w in 0..n {
+        if winner_of[w] == w && springs[slot(w)] == Vec3::zeros() {
+            if let Some(c) =
+                (0..n).find(|&c| winner_of[c] == w && springs[slot(c)] != Vec3::zeros())
+            {
+                springs[slot(w)] = springs[slot(c)];
+            }
+        }
+    }
+    for c in 0..n {
+        let w = winner_of[c];
+        if w != c && springs[slot(c)] == Vec3::zeros() {
+            springs[slot(c)] = springs[slot(w)];
+        }
+    }
+}
+
+/// After the members' forces: every [`skipped`] member holds its leader's spring (advanced).
+pub fn skipped_take_leaders_springs(
+    winner_of: &[usize],
+    weight: &[f64],
+    springs: &mut [Vec3],
+    slot: impl Fn(usize) -> usize,
+) {
+    for c in 0..winner_of.len() {
+        if skipped(winner_of, weight, c) {
+            springs[slot(c)] = springs[slot(winner_of[c])];
+        }
+    }
+}
+
 /// A capsule-level contact as the merge rule sees it.
 #[derive(Clone, Copy, Debug)]
 pub struct Candidate {

@@ -9,7 +9,10 @@
 //! its deepest member with the group's shared tangential spring. Each item writes only its own
 //! slots, so the pass is bit-identical for any thread count.
 
-use super::merge::{Candidate, MERGE_SKIP_WEIGHT, MergeScratch, resolve, soft_weights};
+use super::merge::{
+    Candidate, MergeScratch, adopt_springs, resolve, skipped, skipped_take_leaders_springs,
+    soft_weights,
+};
 use super::{Kin, Sim};
 use crate::dem::Vec3;
 use crate::dem::body::{BodyCapsule, BodyTemplate};
@@ -62,8 +65,9 @@ pub(crate) struct GroupScratch {
     winner_of: Vec<usize>,
     /// Each candidate's soft weight ([`soft_weights`]).
     weight: Vec<f64>,
-    /// Per group leader (indexed like `cands`): Σ w·normal, Σ w·point, Σ w, Σ w·elastic.
-    sums: Vec<(Vec3, Vec3, f64, f64)>,
+    /// Per group leader (indexed like `cands`): Σ w·normal, Σ w·point, Σ w, Σ w·elastic, and
+    /// the leader's overlap / dp.
+    sums: Vec<(Vec3, Vec3, f64, f64, f64)>,
     merge: MergeScratch,
 }
 
@@ -470,35 +474,19 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         s.weight.resize(n, 1.0);
     }
     if FRIC {
-        // A member that has just started touching holds no spring: it takes its group's, so a
-        // touch keeps its friction when another member becomes the deepest. Leaders first
-        // (from the first member that holds one), then the members (from their leader).
-        for w in 0..n {
-            if s.winner_of[w] == w && hc[s.member_of[w]] == Vec3::zeros() {
-                if let Some(c) =
-                    (0..n).find(|&c| s.winner_of[c] == w && hc[s.member_of[c]] != Vec3::zeros())
-                {
-                    hc[s.member_of[w]] = hc[s.member_of[c]];
-                }
-            }
-        }
-        for c in 0..n {
-            let w = s.winner_of[c];
-            if w != c && hc[s.member_of[c]] == Vec3::zeros() {
-                hc[s.member_of[c]] = hc[s.member_of[w]];
-            }
-        }
+        let member_of = &s.member_of;
+        adopt_springs(&s.winner_of, hc, |c| member_of[c]);
     }
     s.sums.clear();
-    s.sums.resize(n, (Vec3::zeros(), Vec3::zeros(), 0.0, 0.0));
+    s.sums
+        .resize(n, (Vec3::zeros(), Vec3::zeros(), 0.0, 0.0, 0.0));
     // Every member applies its own force times its weight; a group's sum goes into its
     // leader's slot (one non-zero slot per physical contact, as the sleeping pass counts them).
-    let mut skipped = false;
+    let mut any_skipped = false;
     for c in 0..n {
-        let wt = s.weight[c];
-        let w = s.winner_of[c];
-        if wt < MERGE_SKIP_WEIGHT && w != c {
-            skipped = true;
+        let (wt, w) = (s.weight[c], s.winner_of[c]);
+        if skipped(&s.winner_of, &s.weight, c) {
+            any_skipped = true;
             continue;
         }
         let m = s.member_of[c];
@@ -507,7 +495,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         let mut h = if FRIC { hc[m] } else { Vec3::zeros() };
         let mut o = PairOut::default();
         let g = &s.geometry[c];
-        let (_, elastic) = pair_force::<FRIC, ROT>(g, ci, cj, ki, kj, coef, dt, &mut h, &mut o);
+        let (ratio, elastic) = pair_force::<FRIC, ROT>(g, ci, cj, ki, kj, coef, dt, &mut h, &mut o);
         if FRIC {
             hc[m] = h;
         }
@@ -522,23 +510,21 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         sum.1 += g.point * wt;
         sum.2 += wt;
         sum.3 += elastic * wt;
-    }
-    if FRIC && skipped {
-        for c in 0..n {
-            let w = s.winner_of[c];
-            if s.weight[c] < MERGE_SKIP_WEIGHT && w != c {
-                hc[s.member_of[c]] = hc[s.member_of[w]];
-            }
+        if c == w {
+            // The leader is its group's deepest member: the group's overlap.
+            sum.4 = ratio;
         }
+    }
+    if FRIC && any_skipped {
+        let member_of = &s.member_of;
+        skipped_take_leaders_springs(&s.winner_of, &s.weight, hc, |c| member_of[c]);
     }
     for w in 0..n {
         if s.winner_of[w] != w {
             continue;
         }
         let mw = s.member_of[w];
-        let (i, j) = pc[mw];
-        let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
-        let (nsum, psum, wsum, elastic) = s.sums[w];
+        let (nsum, psum, wsum, elastic, ratio) = s.sums[w];
         let mut geometry = s.geometry[w];
         let nn = nsum.norm();
         // Members of one group face within 45° of their leader, so the mean normal is > 0.
@@ -549,8 +535,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         on(PhysicalContact {
             pair: first + mw,
             geometry,
-            // The leader is the group's deepest member.
-            ratio: (ci.radius + cj.radius - geometry.distance) / (2.0 * ci.radius.min(cj.radius)),
+            ratio,
             elastic,
             force: oc[mw].f,
         });
