@@ -127,6 +127,22 @@ pub fn carry_by_pair<T: Copy + Default>(
     new_pairs: &[(u32, u32)],
 ) -> Vec<T> {
     let mut out = vec![T::default(); new_pairs.len()];
+    for_each_kept(caps, old_pairs, new_pairs, |p, k| {
+        if k < old.len() {
+            out[p] = old[k];
+        }
+    });
+    out
+}
+
+/// Calls `f(new index, old index)` for every pair of `new_pairs` that was in `old_pairs`
+/// (both in list order: one merge walk).
+fn for_each_kept(
+    caps: &[CapsuleWorld],
+    old_pairs: &[(u32, u32)],
+    new_pairs: &[(u32, u32)],
+    mut f: impl FnMut(usize, usize),
+) {
     let mut k = 0usize;
     let key_of = |k: usize| old_pairs.get(k).map(|&p| order_key(caps, p));
     let mut key_k = key_of(0);
@@ -136,11 +152,10 @@ pub fn carry_by_pair<T: Copy + Default>(
             k += 1;
             key_k = key_of(k);
         }
-        if key_k == Some(key_n) && k < old.len() {
-            out[p] = old[k];
+        if key_k == Some(key_n) {
+            f(p, k);
         }
     }
-    out
 }
 
 /// The list and its per-body index.
@@ -150,6 +165,12 @@ pub struct NeighborList {
     pub pairs: Vec<(u32, u32)>,
     /// Tangential spring per pair (empty when the scene has no friction).
     pub history: Vec<Vec3>,
+    /// Per pair: the summed travel of its two bodies below which it cannot touch yet, m
+    /// (`Kin::travel_m`; 0: unknown, evaluate it), written by the pair pass, carried with
+    /// the pairs through every rebuild; empty unless `keep_gaps`.
+    pub gap_until: Vec<f64>,
+    /// Whether the list keeps `gap_until` (scenes of several capsules per body).
+    pub keep_gaps: bool,
     /// Per body: `entries[start[b]..start[b+1]]` are `pair << 1 | side` (side 1 = the body is j).
     pub start: Vec<u32>,
     /// Work items of the pair pass: `pairs[chunks[c]..chunks[c+1]]`, about `chunk_pairs` each,
@@ -166,6 +187,14 @@ pub struct NeighborList {
 }
 
 impl NeighborList {
+    /// An empty list that keeps [`NeighborList::gap_until`] or not.
+    pub fn keeping_gaps(keep_gaps: bool) -> NeighborList {
+        NeighborList {
+            keep_gaps,
+            ..Default::default()
+        }
+    }
+
     /// Rebuilds the list for `caps` (slots grouped by body, `k` per body) with `skin`, carrying
     /// the tangential history of pairs that stay in the list.
     pub fn rebuild(
@@ -407,11 +436,19 @@ impl NeighborList {
                 .windows(2)
                 .all(|w| order_key(caps, w[0]) < order_key(caps, w[1]))
         );
-        if keep_history {
-            self.history = carry_by_pair(caps, &self.pairs, &self.history, &new_pairs);
-        } else {
-            self.history.clear();
-        }
+        // One walk carries the springs and the gaps of the pairs that stay listed.
+        let mut history = vec![Vec3::zeros(); if keep_history { new_pairs.len() } else { 0 }];
+        let mut gaps = vec![0.0; if self.keep_gaps { new_pairs.len() } else { 0 }];
+        for_each_kept(caps, &self.pairs, &new_pairs, |p, k| {
+            if let (Some(h), Some(&o)) = (history.get_mut(p), self.history.get(k)) {
+                *h = o;
+            }
+            if let (Some(g), Some(&o)) = (gaps.get_mut(p), self.gap_until.get(k)) {
+                *g = o;
+            }
+        });
+        self.history = history;
+        self.gap_until = gaps;
         self.pairs = new_pairs;
         self.chunks.clear();
         self.chunks.push(0);
@@ -459,6 +496,7 @@ impl NeighborList {
     pub fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
             + self.history.capacity() * 24
+            + self.gap_until.capacity() * 8
             + (self.start.capacity() + self.entries.capacity() + self.chunks.capacity()) * 4
             + (self.cell_of.capacity() + self.cell_start.capacity() + self.cell_items.capacity())
                 * 4

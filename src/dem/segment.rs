@@ -75,6 +75,19 @@ pub fn segment_contact(
     reach: f64,
     fallback: &Vec3,
 ) -> Option<SegmentContact> {
+    segment_contact_or_gap(a1, b1, a2, b2, reach, fallback).ok()
+}
+
+/// [`segment_contact`], with the squared distance of the axes, m², when they are apart.
+#[inline]
+pub fn segment_contact_or_gap(
+    a1: &Vec3,
+    b1: &Vec3,
+    a2: &Vec3,
+    b2: &Vec3,
+    reach: f64,
+    fallback: &Vec3,
+) -> Result<SegmentContact, f64> {
     let d1 = b1 - a1;
     let d2 = b2 - a2;
     let (s, t) = closest_parameters(a1, &d1, a2, &d2);
@@ -83,7 +96,7 @@ pub fn segment_contact(
     let gap = c2 - c1;
     let dist2 = gap.norm_squared();
     if dist2 >= reach * reach {
-        return None;
+        return Err(dist2);
     }
     let distance = dist2.sqrt();
     let a = d1.norm_squared();
@@ -106,7 +119,7 @@ pub fn segment_contact(
             } else {
                 perpendicular_towards(&d1, fallback)
             };
-            return Some(SegmentContact {
+            return Ok(SegmentContact {
                 distance,
                 normal,
                 point: (m1 + m2) * 0.5,
@@ -124,7 +137,7 @@ pub fn segment_contact(
     } else {
         perpendicular_towards(&d1, fallback)
     };
-    Some(SegmentContact {
+    Ok(SegmentContact {
         distance,
         normal,
         point: (c1 + c2) * 0.5,

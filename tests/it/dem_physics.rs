@@ -454,6 +454,79 @@ fn partial_list_refreshes_give_the_whole_rebuilds_bits() {
     }
 }
 
+/// A pile of near-spheres (AR 1.1 tetrapods: short capsules, rejected by their centres), long
+/// tetrapods (AR 4.5: rejected by their axes) and spheres (by their centres) falling through
+/// 3 mm of skin, so that pairs are listed long before they touch, with the pair skip on or off.
+fn gap_pile(threads: usize, skip: bool, steps: usize) -> Sim {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let near = {
+            let s = Shape::build(ShapeKind::Tetrapod, 1.1, 8.0).unwrap();
+            BodyTemplate::from_shape(&s, 1000.0, Resolution::Standard).unwrap()
+        };
+        let walls = vec![
+            floor(),
+            Wall::Cylinder {
+                center_x_m: 0.0,
+                center_y_m: 0.0,
+                radius_m: 0.1,
+            },
+        ];
+        let mut p = params(ContactLaw::SPEC_POUR, 2e-5, 9.81, Integrator::Verlet);
+        p.skin_m = 3e-3;
+        let mut sim = Sim::new(p, vec![near, tetrapod(), sphere(6.0)], walls).unwrap();
+        sim.set_gap_skip(skip);
+        for k in 0..180 {
+            let x = lattice_site(k, 5, 0.03, 0.015, 0.03);
+            sim.add_body(
+                k % 3,
+                1.0,
+                x,
+                Quat::uniform((k as f64 * 0.618) % 1.0, 0.3, 0.9),
+                Vec3::new(0.1, -0.05, 0.0),
+                Vec3::new(0.0, 3.0, -2.0),
+            )
+            .unwrap();
+        }
+        for _ in 0..steps {
+            sim.step().unwrap();
+        }
+        sim
+    })
+}
+
+#[test]
+fn skipping_pairs_apart_by_more_than_their_bodies_travelled_keeps_the_bits() {
+    // The skip (NeighborList::gap_until) leaves out only pairs that cannot touch yet, whose
+    // slots and springs are the zeros their last evaluation wrote: positions and orientations
+    // bit for bit with it on and off, on 1 and 2 threads. It must have skipped most
+    // evaluations of this pile (its listed pairs are mostly apart) for this to test anything.
+    let steps = 15000;
+    let off = gap_pile(1, false, steps);
+    assert!(
+        off.last.pair_contacts > 50,
+        "the pile must be touching: {}",
+        off.last.pair_contacts
+    );
+    assert_eq!(off.pairs_skipped(), 0);
+    for threads in [1, 2] {
+        let on = gap_pile(threads, true, steps);
+        let evaluations = (on.listed_pairs() * steps) as u64;
+        assert!(
+            on.pairs_skipped() * 4 > evaluations,
+            "{threads} threads: only {} of ~{evaluations} pair evaluations skipped",
+            on.pairs_skipped()
+        );
+        assert!(
+            same_bits(&off, &on),
+            "{threads} threads: the skip changes the bits"
+        );
+    }
+}
+
 #[test]
 fn the_four_lane_sphere_kernel_gives_the_scalar_kernels_bits() {
     // 250 spheres of three sizes (so three masses) poured into a pile with the SPEC pour's

@@ -577,7 +577,7 @@ impl BodyCtx<'_> {
             }
             st.asleep += u32::from(kb.asleep);
             let slots = &mut caps[bl * k..(bl + 1) * k];
-            place_capsules(slots, tmpl, kb, bd, b as u32);
+            kb.travel_m += place_capsules(slots, tmpl, kb, bd, b as u32).sqrt();
             for s in 0..nc {
                 let c = &slots[s];
                 let r = &refs[bl * k + s];
@@ -594,7 +594,8 @@ thread_local! {
     static WALL_SCRATCH: std::cell::Cell<WallScratch> = std::cell::Cell::new(WallScratch::default());
 }
 
-/// Places a body's capsules in the world.
+/// Places a body's capsules in the world; returns the squared distance the farthest-moving
+/// axis end went from where the slots had it, m².
 #[inline]
 pub(super) fn place_capsules(
     slots: &mut [CapsuleWorld],
@@ -602,9 +603,10 @@ pub(super) fn place_capsules(
     kb: &Kin,
     bd: &BodyState,
     body: u32,
-) {
+) -> f64 {
     let s = bd.scale;
     if t.sphere {
+        let moved2 = (kb.x - slots[0].a).norm_squared();
         slots[0] = CapsuleWorld {
             a: kb.x,
             b: kb.x,
@@ -612,12 +614,16 @@ pub(super) fn place_capsules(
             body,
             point: true,
         };
-        return;
+        return moved2;
     }
     let r = bd.q.matrix();
+    let mut moved2 = 0.0f64;
     for (slot, c) in slots.iter_mut().zip(&t.capsules) {
         let a = kb.x + r * (c.a_m * s);
         let b = kb.x + r * (c.b_m * s);
+        moved2 = moved2
+            .max((a - slot.a).norm_squared())
+            .max((b - slot.b).norm_squared());
         *slot = CapsuleWorld {
             a,
             b,
@@ -626,4 +632,5 @@ pub(super) fn place_capsules(
             point: c.a_m == c.b_m,
         };
     }
+    moved2
 }

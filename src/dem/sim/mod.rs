@@ -106,6 +106,11 @@ pub struct Kin {
     pub w: Vec3,
     /// Mass, kg.
     pub m: f64,
+    /// How far its capsules' axis ends have gone since insertion or resume, summed step by
+    /// step (the farthest end each step), m: the pair pass skips a body pair that was
+    /// farther apart than the two bodies have travelled since.
+    #[serde(skip)]
+    pub travel_m: f64,
     /// Sleeping ([`sleep`]): not integrated; its pairs with other sleeping bodies are frozen.
     #[serde(default)]
     pub asleep: bool,
@@ -221,6 +226,8 @@ pub struct Sim {
     /// Sphere pairs go through the four-lane kernel ([`pairs_x4`]) where the CPU has it; the
     /// same bits either way ([`Sim::set_lane_kernel`]).
     lanes: bool,
+    /// Listed pair evaluations skipped as apart, since the start (not checkpointed).
+    pairs_skipped: u64,
 }
 
 /// The serialisable part of a [`Sim`] (checkpoints).
@@ -291,7 +298,8 @@ impl Sim {
             cap_half_m: Vec::new(),
             cap_ref: Vec::new(),
             k_slots,
-            nl: NeighborList::default(),
+            // Spheres keep no gaps: their test is as cheap as the skip's.
+            nl: NeighborList::keeping_gaps(k_slots > 1),
             out: Vec::new(),
             live: Vec::new(),
             pstats: Vec::new(),
@@ -312,7 +320,22 @@ impl Sim {
             sleep: None,
             measure_balance: true,
             lanes: pairs_x4::available(),
+            pairs_skipped: 0,
         })
+    }
+
+    /// Skip a listed pair of a multi-capsule scene while it is apart by more than its two
+    /// bodies have travelled since it was last found apart (default on). The results are
+    /// bit-identical; this is for tests and benchmarks.
+    pub fn set_gap_skip(&mut self, on: bool) {
+        self.nl.keep_gaps = on && self.k_slots > 1;
+        self.nl.gap_until.clear();
+        self.request_rebuild();
+    }
+
+    /// Listed pair evaluations skipped so far by [`Sim::set_gap_skip`]'s rule.
+    pub fn pairs_skipped(&self) -> u64 {
+        self.pairs_skipped
     }
 
     /// Use the four-lane sphere pair kernel (default: where the CPU has it) or the scalar one.
@@ -580,6 +603,7 @@ impl Sim {
             v,
             w,
             m,
+            travel_m: 0.0,
             asleep: false,
         });
         self.bodies.push(BodyState {
@@ -635,6 +659,7 @@ impl Sim {
             self.rebuild();
         }
         let pr = self.pair_pass();
+        self.pairs_skipped += pr.skipped;
         let report = self.body_pass(&pr);
         self.time_s += self.params.dt_s;
         self.steps += 1;
@@ -730,13 +755,18 @@ impl Sim {
                 }
             }
         }
+        // A pair skipped as apart (`NeighborList::gap_until`, carried) is read with the zero
+        // slot its last evaluation wrote, so the slots move with their pairs or start at zero.
         if let Some(old) = old_pairs {
             self.out = carry_by_pair(&self.caps, &old, &self.out, &self.nl.pairs);
+        } else if self.nl.keep_gaps {
+            self.out.clear();
         }
         let p = self.nl.pairs.len();
         self.out.resize(p, PairOut::default());
         self.live.clear();
         self.live.resize(p, 1);
+
         self.pstats.clear();
         self.pstats
             .resize(self.nl.chunk_count(), PairChunkStats::default());

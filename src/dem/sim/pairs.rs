@@ -18,7 +18,9 @@ use crate::dem::Vec3;
 use crate::dem::body::{BodyCapsule, BodyTemplate};
 use crate::dem::law::{LawCoefficients, tangential_force};
 use crate::dem::neighbor::CapsuleWorld;
-use crate::dem::segment::{SegmentContact, segment_contact};
+#[cfg(test)]
+use crate::dem::segment::segment_contact;
+use crate::dem::segment::{SegmentContact, segment_contact_or_gap};
 use serde::{Deserialize, Serialize};
 
 /// Pairs per parallel work item, about (cut at the next body-pair boundary). Small enough
@@ -47,6 +49,8 @@ pub(super) struct PairChunkStats {
     /// count (the unbalanced-force ratio's denominator, [`super::StepReport`]).
     pub contact_force: f64,
     pub contact_ends: u32,
+    /// Listed pairs skipped as apart by more than their bodies travelled.
+    pub skipped: u32,
 }
 
 thread_local! {
@@ -104,6 +108,7 @@ impl Sim {
                     oc: &mut [PairOut],
                     hc: &mut [Vec3],
                     lc: &mut [u8],
+                    gc: &mut [f64],
                     st: &mut PairChunkStats| {
             *st = PairChunkStats::default();
             let pc = &pairs[start..start + oc.len()];
@@ -126,7 +131,7 @@ impl Sim {
             macro_rules! run {
                 ($scratch:ident, $fric:literal, $rot:literal, $one:literal) => {
                     eval_pairs::<$fric, $rot, $one>(
-                        pc, oc, hc, lc, caps, half, kin, &coef, dt, $scratch, balance, lanes,
+                        pc, oc, hc, lc, gc, caps, half, kin, &coef, dt, $scratch, balance, lanes,
                         &mut on,
                     )
                 };
@@ -134,7 +139,7 @@ impl Sim {
             // The group buffers are the thread's, kept across items and steps: ~40 items a
             // step each allocating seven small vectors cost the pour's allocator every step.
             // (No item runs inside another on one thread, so the borrow never nests.)
-            let (frozen, frozen_force) =
+            let (frozen, frozen_force, skipped) =
                 GROUP_SCRATCH.with_borrow_mut(|s| match (fric, rot, one) {
                     (true, _, false) => run!(s, true, true, false),
                     (true, _, true) => run!(s, true, true, true),
@@ -143,6 +148,7 @@ impl Sim {
                     (false, false, false) => run!(s, false, false, false),
                     (false, false, true) => run!(s, false, false, true),
                 });
+            st.skipped = skipped;
             st.contacts += frozen;
             st.contact_force += 2.0 * frozen_force;
             st.contact_ends += 2 * frozen;
@@ -157,11 +163,13 @@ impl Sim {
             out: &mut self.out,
             hist,
             live,
+            gap: &mut self.nl.gap_until,
         };
         for_chunks(bounds, slots, &mut self.pstats, 0, &work);
         let mut r = PairPassReport::default();
         for s in &self.pstats {
             r.contacts += s.contacts;
+            r.skipped += s.skipped as u64;
             r.elastic_j += s.elastic;
             r.contact_force_n += s.contact_force;
             r.contact_ends += s.contact_ends as u64;
@@ -185,6 +193,8 @@ pub(super) struct PairPassReport {
     pub elastic_j: f64,
     pub contact_force_n: f64,
     pub contact_ends: u64,
+    /// Listed pairs skipped as apart ([`crate::dem::neighbor::NeighborList::gap_until`]).
+    pub skipped: u64,
 }
 
 /// The per-pair slots a work item writes: forces, springs (empty when the scene has no
@@ -193,6 +203,7 @@ struct Slots<'a> {
     out: &'a mut [PairOut],
     hist: &'a mut [Vec3],
     live: &'a mut [u8],
+    gap: &'a mut [f64],
 }
 
 impl<'a> Slots<'a> {
@@ -208,16 +219,19 @@ impl<'a> Slots<'a> {
         let (o1, o2) = self.out.split_at_mut(at);
         let (h1, h2) = cut(self.hist, at);
         let (l1, l2) = cut(self.live, at);
+        let (g1, g2) = cut(self.gap, at);
         (
             Slots {
                 out: o1,
                 hist: h1,
                 live: l1,
+                gap: g1,
             },
             Slots {
                 out: o2,
                 hist: h2,
                 live: l2,
+                gap: g2,
             },
         )
     }
@@ -232,7 +246,8 @@ fn for_chunks<F>(
     first_chunk: usize,
     f: &F,
 ) where
-    F: Fn(usize, usize, &mut [PairOut], &mut [Vec3], &mut [u8], &mut PairChunkStats) + Sync,
+    F: Fn(usize, usize, &mut [PairOut], &mut [Vec3], &mut [u8], &mut [f64], &mut PairChunkStats)
+        + Sync,
 {
     match stats.len() {
         0 => {}
@@ -242,6 +257,7 @@ fn for_chunks<F>(
             slots.out,
             slots.hist,
             slots.live,
+            slots.gap,
             &mut stats[0],
         ),
         n => {
@@ -261,7 +277,8 @@ fn for_chunks<F>(
 /// The groups of two sleeping bodies keep their slots and springs (frozen, [`super::sleep`]);
 /// returns how many physical contacts they hold (their non-zero slots: a group writes each
 /// contact's force into one member) and, when `balance`, the sum of those forces'
-/// magnitudes, N (0 otherwise). `lc` (empty when sleeping is off) gets 0 for every frozen
+/// magnitudes, N (0 otherwise), and how many pairs it skipped as apart (`gc`, the pairs'
+/// `NeighborList::gap_until`, empty: none). `lc` (empty when sleeping is off) gets 0 for every frozen
 /// pair and 1 for every evaluated one: a sleeping body whose pairs are all frozen has the
 /// load it had, and the body pass reuses its sum. `ONE`: every body has one capsule (spheres),
 /// so every body pair is one capsule pair and the group scan is skipped; false is right for
@@ -275,6 +292,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     oc: &mut [PairOut],
     hc: &mut [Vec3],
     lc: &mut [u8],
+    gc: &mut [f64],
     caps: &[CapsuleWorld],
     half: &[f64],
     kin: &[Kin],
@@ -284,8 +302,9 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     balance: bool,
     lanes: bool,
     on: &mut impl FnMut(PhysicalContact),
-) -> (u32, f64) {
+) -> (u32, f64, u32) {
     let mut frozen = 0u32;
+    let mut skipped = 0u32;
     let mut frozen_force = 0.0;
     let mut dummy = Vec3::zeros();
     let body_pair = |&(i, j): &(u32, u32)| (caps[i as usize].body, caps[j as usize].body);
@@ -343,11 +362,21 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                 }
             }
         } else if g1 == g0 + 1 {
+            let travel = ki.travel_m + kj.travel_m;
+            if !gc.is_empty() && travel < gc[g0] {
+                // Apart by more than the two have gone since ([`eval_group`]).
+                skipped += 1;
+                g0 = g1;
+                continue;
+            }
             let h = if FRIC { &mut hc[g0] } else { &mut dummy };
             let reach = ci.radius + cj.radius;
             let hij = || (half[i as usize], half[j as usize]);
             match contact_geometry(ci, cj, hij, ki, kj, reach) {
-                Some(geometry) => {
+                Ok(geometry) => {
+                    if !gc.is_empty() {
+                        gc[g0] = 0.0;
+                    }
                     let (ratio, elastic) = pair_force::<FRIC, ROT>(
                         &geometry,
                         ci,
@@ -367,17 +396,25 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                         force: oc[g0].f,
                     });
                 }
-                None => {
+                Err(a) => {
+                    if !gc.is_empty() {
+                        gc[g0] = travel + a.gap_m(reach);
+                    }
                     *h = Vec3::zeros();
                     oc[g0] = PairOut::default();
                 }
             }
         } else {
-            eval_group::<FRIC, ROT>(
+            skipped += eval_group::<FRIC, ROT>(
                 g0,
                 &pc[g0..g1],
                 &mut oc[g0..g1],
                 if FRIC { &mut hc[g0..g1] } else { &mut [] },
+                if gc.is_empty() {
+                    &mut []
+                } else {
+                    &mut gc[g0..g1]
+                },
                 caps,
                 half,
                 ki,
@@ -390,7 +427,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
         }
         g0 = g1;
     }
-    (frozen, frozen_force)
+    (frozen, frozen_force, skipped)
 }
 
 /// One body pair with several listed capsule pairs (see [`super::merge`]).
@@ -400,6 +437,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     pc: &[(u32, u32)],
     oc: &mut [PairOut],
     hc: &mut [Vec3],
+    gc: &mut [f64],
     caps: &[CapsuleWorld],
     half: &[f64],
     ki: &Kin,
@@ -408,20 +446,32 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     dt: f64,
     s: &mut GroupScratch,
     on: &mut impl FnMut(PhysicalContact),
-) {
+) -> u32 {
     s.geometry.clear();
     s.cands.clear();
     s.member_of.clear();
+    let track = !gc.is_empty();
+    let travel = ki.travel_m + kj.travel_m;
+    let mut apart_skips = 0;
     // Most listed members of a group do not touch: they only clear their slots (and drop
     // their spring; touching ones get their group's below), and only candidates keep a
     // geometry, indexed like `cands`.
     for (m, &(i, j)) in pc.iter().enumerate() {
+        if track && travel < gc[m] {
+            // Apart at its last evaluation by more than the two bodies have gone since: its
+            // slot and spring are still the zeros that evaluation wrote.
+            apart_skips += 1;
+            continue;
+        }
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let reach = ci.radius + cj.radius;
         oc[m] = PairOut::default();
         let hij = || (half[i as usize], half[j as usize]);
         match contact_geometry(ci, cj, hij, ki, kj, reach) {
-            Some(c) => {
+            Ok(c) => {
+                if track {
+                    gc[m] = 0.0;
+                }
                 s.cands.push(Candidate {
                     overlap: reach - c.distance,
                     normal: c.normal,
@@ -431,7 +481,10 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
                 s.member_of.push(m);
                 s.geometry.push(c);
             }
-            None => {
+            Err(a) => {
+                if track {
+                    gc[m] = travel + a.gap_m(reach);
+                }
                 if FRIC {
                     hc[m] = Vec3::zeros();
                 }
@@ -439,7 +492,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         }
     }
     if s.cands.is_empty() {
-        return;
+        return apart_skips;
     }
     if s.cands.len() == 1 {
         // One touching member (most groups): its own contact, nothing to weigh.
@@ -460,7 +513,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
             elastic,
             force: oc[mw].f,
         });
-        return;
+        return apart_skips;
     }
     let n = s.cands.len();
     s.winner_of.clear();
@@ -540,6 +593,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
             force: oc[mw].f,
         });
     }
+    apart_skips
 }
 
 /// Half the axis of a template capsule at scale `s`, m, for a capsule no longer than its
@@ -568,6 +622,26 @@ pub(crate) fn slot_half_lengths(
     })
 }
 
+/// Why a capsule pair does not touch: its axes are at least `√d2 − less_m` apart, m, and
+/// that is at least the reach (the sum of the radii).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Apart {
+    /// A squared distance, m²: of the axes (`less_m` 0), or of the capsules' centres.
+    pub d2: f64,
+    /// What the axes may be closer than `√d2`, m: the two half lengths for centres, else 0.
+    pub less_m: f64,
+}
+
+impl Apart {
+    /// How far the pair's axes may close before it touches, m (≥ 0), less 1e-6 of the reach:
+    /// the travels it is compared with are sums of ~1e6 steps of < 1 m each, so their
+    /// rounding stays under ~1e-10 m, and 1e-6 of a reach of millimetres is ~1e-8 m.
+    #[inline(always)]
+    fn gap_m(&self, reach: f64) -> f64 {
+        (self.d2.sqrt() - self.less_m - reach * (1.0 + 1e-6)).max(0.0)
+    }
+}
+
 /// Geometry of a capsule pair (shared by the kernel and the contact records). `half`: the two
 /// capsules' [`Sim::cap_half_m`] (`+∞`: no bounding test), read only for a pair that is not
 /// two spheres (a sphere pair, the hot path of sphere beds, loads nothing more).
@@ -579,16 +653,16 @@ pub(crate) fn contact_geometry(
     ki: &Kin,
     kj: &Kin,
     reach: f64,
-) -> Option<SegmentContact> {
+) -> Result<SegmentContact, Apart> {
     if ci.point && cj.point {
         let d = cj.a - ci.a;
         let d2 = d.norm_squared();
         if d2 >= reach * reach {
-            return None;
+            return Err(Apart { d2, less_m: 0.0 });
         }
         let dist = d2.sqrt();
         let normal = if dist > 0.0 { d / dist } else { Vec3::z() };
-        Some(SegmentContact {
+        Ok(SegmentContact {
             distance: dist,
             normal,
             point: (ci.a + cj.a) * 0.5,
@@ -603,11 +677,16 @@ pub(crate) fn contact_geometry(
         let bound = (hi + hj + reach) * (1.0 + 1e-6);
         if bound.is_finite() {
             let dc = (cj.a + cj.b - ci.a - ci.b) * 0.5;
-            if dc.norm_squared() >= bound * bound {
-                return None;
+            let d2 = dc.norm_squared();
+            if d2 >= bound * bound {
+                return Err(Apart {
+                    d2,
+                    less_m: hi + hj,
+                });
             }
         }
-        segment_contact(&ci.a, &ci.b, &cj.a, &cj.b, reach, &(kj.x - ki.x))
+        segment_contact_or_gap(&ci.a, &ci.b, &cj.a, &cj.b, reach, &(kj.x - ki.x))
+            .map_err(|d2| Apart { d2, less_m: 0.0 })
     }
 }
 
@@ -682,6 +761,79 @@ mod tests {
         }
     }
 
+    /// A pair found apart may be skipped until its bodies have travelled its gap: the gap
+    /// must never exceed how far the axes are from touching. Short capsules (rejected by their
+    /// centres), long ones (by the solve) and spheres, at random just outside reach; then
+    /// each capsule's ends moved by up to half the gap (any direction, each end its own) must
+    /// still leave the pair apart, and the gap must be tight where the solve gave it.
+    #[test]
+    fn the_gap_of_a_pair_apart_is_never_more_than_it_can_close() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut by_centres, mut by_axes, mut tight) = (0, 0, 0);
+        for trial in 0..30_000 {
+            let r = 0.004;
+            let mut dir = || {
+                let v = Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+                v / v.norm().max(1e-9)
+            };
+            let (u1, u2, off, m1, m2) = (dir(), dir(), dir(), dir(), dir());
+            // Half axes: spheres, short (L/dp ≤ 2) and long (L/dp up to 6) capsules.
+            let half = |k: usize, x: f64| match k % 3 {
+                0 => 0.0,
+                1 => r * x,
+                _ => r * (1.0 + 4.0 * x),
+            };
+            let (h1, h2) = (half(trial, rnd()), half(trial / 3, rnd()));
+            let c1 = Vec3::new(-0.05, 0.02, 0.1);
+            let c2 = c1 + off * ((h1 + h2 + 2.0 * r) * (0.7 + 0.6 * rnd()));
+            let (ci, hi) = capsule(c1 - u1 * h1, c1 + u1 * h1, r, 0);
+            let (cj, hj) = capsule(c2 - u2 * h2, c2 + u2 * h2, r, 1);
+            let reach = 2.0 * r;
+            let Err(apart) = contact_geometry(&ci, &cj, || (hi, hj), &kin(c1), &kin(c2), reach)
+            else {
+                continue;
+            };
+            let gap = apart.gap_m(reach);
+            let axes = {
+                let (d1, d2) = (ci.b - ci.a, cj.b - cj.a);
+                let (s, t) = crate::dem::segment::closest_parameters(&ci.a, &d1, &cj.a, &d2);
+                ((cj.a + d2 * t) - (ci.a + d1 * s)).norm()
+            };
+            assert!(
+                gap >= 0.0 && gap <= axes - reach,
+                "trial {trial}: gap {gap}, axes {axes}"
+            );
+            if apart.less_m > 0.0 {
+                by_centres += 1;
+            } else {
+                by_axes += 1;
+                // The solve's gap is the true one, less 1e-6 of the reach.
+                if axes - reach - gap <= 1.01e-6 * reach {
+                    tight += 1;
+                }
+            }
+            // Each end moved by up to half the gap: the pair is still apart.
+            let (ka, kb) = (0.5 * gap * rnd(), 0.5 * gap * rnd());
+            let (mi, _) = capsule(ci.a + m1 * ka, ci.b + m2 * kb, r, 0);
+            let (mj, _) = capsule(cj.a - m2 * kb, cj.b - m1 * ka, r, 1);
+            let moved = segment_contact(&mi.a, &mi.b, &mj.a, &mj.b, reach, &off);
+            assert!(
+                moved.is_none(),
+                "trial {trial}: touches after closing less than its gap"
+            );
+        }
+        assert!(
+            by_centres > 2_000 && by_axes > 2_000 && tight * 10 > by_axes * 9,
+            "{by_centres} by centres, {by_axes} by axes ({tight} tight)"
+        );
+    }
+
     /// The bounding-sphere test skips only pairs the closest-point solve would not list:
     /// short capsules (AR 1.1 to 2) placed at random around the edge of reach, with the
     /// solve called directly as the reference. Every result must be the solve's, bit for bit.
@@ -715,7 +867,7 @@ mod tests {
             let reach = 2.0 * r;
             let got = contact_geometry(&ci, &cj, || (hi, hj), &ki, &kj, reach);
             let want = segment_contact(&ci.a, &ci.b, &cj.a, &cj.b, reach, &(kj.x - ki.x));
-            match (got, want) {
+            match (got.ok(), want) {
                 (None, None) => {
                     let dc = (cj.a + cj.b - ci.a - ci.b) * 0.5;
                     if dc.norm() >= h1 + h2 + reach {

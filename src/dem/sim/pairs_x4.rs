@@ -327,6 +327,7 @@ mod tests {
                 &mut oc,
                 &mut hc,
                 &mut [],
+                &mut [],
                 caps,
                 &vec![0.0; caps.len()],
                 kin,
@@ -388,6 +389,7 @@ mod tests {
                 v: Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5),
                 w: Vec3::new(50.0 * (rnd() - 0.5), 50.0 * (rnd() - 0.5), 50.0 * rnd()),
                 m: 1e-3 * (1.0 + (b / 16) as f64),
+                travel_m: 0.0,
                 asleep: false,
             });
         }
