@@ -456,8 +456,19 @@ fn partial_list_refreshes_give_the_whole_rebuilds_bits() {
 
 /// A pile of near-spheres (AR 1.1 tetrapods: short capsules, rejected by their centres), long
 /// tetrapods (AR 4.5: rejected by their axes) and spheres (by their centres) falling through
-/// 3 mm of skin, so that pairs are listed long before they touch, with the pair skip on or off.
+/// 3 mm of skin, so that pairs are listed long before they touch, with the pair skip on or off;
+/// `sleep`: sleeping on from the first step to the second of the pair (the SPEC pour's
+/// thresholds), and the most bodies asleep at once.
 fn gap_pile(threads: usize, skip: bool, steps: usize) -> Sim {
+    gap_pile_sleeping(threads, skip, steps, None).0
+}
+
+fn gap_pile_sleeping(
+    threads: usize,
+    skip: bool,
+    steps: usize,
+    sleep: Option<(usize, usize)>,
+) -> (Sim, usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -491,11 +502,43 @@ fn gap_pile(threads: usize, skip: bool, steps: usize) -> Sim {
             )
             .unwrap();
         }
-        for _ in 0..steps {
+        let mut most_asleep = 0;
+        for step in 0..steps {
+            if let Some((on, off)) = sleep {
+                if step == on {
+                    sim.set_sleep(Some(aggfab::dem::sim::SleepParams {
+                        speed_m_per_s: 1e-3,
+                        force_ratio: 0.05,
+                        quiet_s: 0.02,
+                        wake_factor: 4.0,
+                    }));
+                } else if step == off {
+                    sim.set_sleep(None);
+                }
+            }
             sim.step().unwrap();
+            most_asleep = most_asleep.max(sim.n_asleep());
         }
-        sim
+        (sim, most_asleep)
     })
+}
+
+#[test]
+fn skipping_pairs_apart_keeps_the_bits_when_sleeping_starts_and_stops() {
+    // With the skip, a scene without sleeping fills only the touching pairs' slots
+    // (Sim::filled); sleeping needs every slot true (its frozen pairs keep theirs), so
+    // turning it on and off converts the slots. The same pile with the skip off (every slot
+    // always true) is the reference, bit for bit; bodies must have slept for this to test
+    // the frozen slots.
+    let (off, asleep_off) = gap_pile_sleeping(2, false, 30000, Some((14000, 26000)));
+    let (on, asleep_on) = gap_pile_sleeping(2, true, 30000, Some((14000, 26000)));
+    assert!(asleep_off > 10, "only {asleep_off} bodies slept");
+    assert_eq!(asleep_off, asleep_on);
+    assert!(on.pairs_skipped() > 0);
+    assert!(
+        same_bits(&off, &on),
+        "the slots' conversion changes the bits"
+    );
 }
 
 #[test]

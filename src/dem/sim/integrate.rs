@@ -134,6 +134,7 @@ impl Sim {
             nl_start: &self.nl.start,
             nl_entries: &self.nl.entries,
             out: &self.out,
+            filled: &self.filled,
             live: &self.live,
             k: self.k_slots,
             sleep: self.sleep,
@@ -245,6 +246,8 @@ pub(super) struct BodyCtx<'a> {
     nl_start: &'a [u32],
     nl_entries: &'a [u32],
     out: &'a [PairOut],
+    /// Per pair: its slot holds a force (empty: every slot does; `Sim::filled`).
+    filled: &'a [u8],
     /// Per pair: evaluated this step (1) or frozen (0); see [`super::pairs::eval_pairs`].
     live: &'a [u8],
     k: usize,
@@ -261,7 +264,12 @@ impl BodyCtx<'_> {
     fn sum_slots<const SLEEP: bool>(&self, entries: &[u32]) -> PairSums {
         let mut s = PairSums::default();
         for &e in entries {
-            let o = &self.out[(e >> 1) as usize];
+            let p = (e >> 1) as usize;
+            // A pair whose slot is not filled has no force (an empty `filled`: all are).
+            if !self.filled.is_empty() && self.filled[p] == 0 {
+                continue;
+            }
+            let o = &self.out[p];
             if e & 1 == 0 {
                 s.force_n -= o.f;
                 s.torque_n_m += o.ti;

@@ -194,6 +194,13 @@ pub struct Sim {
     pub(crate) k_slots: usize,
     pub(crate) nl: NeighborList,
     out: Vec<PairOut>,
+    /// Whether `filled` is kept: pairs are skipped as apart and sleeping is off.
+    filling: bool,
+    /// Per pair, while `filling`: its slot holds this step's force (1), or its force is zero
+    /// and the slot an old value (0). The pair pass writes only the slots of touching pairs,
+    /// and the body pass reads only those (a near-sphere bed lists ~9 capsule pairs per body
+    /// pair, ~0.5 of them touching).
+    filled: Vec<u8>,
     /// Per pair: evaluated (1) or frozen between two sleepers (0) by the last pair pass;
     /// written only when sleeping is on.
     live: Vec<u8>,
@@ -301,6 +308,8 @@ impl Sim {
             // Spheres keep no gaps: their test is as cheap as the skip's.
             nl: NeighborList::keeping_gaps(k_slots > 1),
             out: Vec::new(),
+            filling: k_slots > 1,
+            filled: Vec::new(),
             live: Vec::new(),
             pstats: Vec::new(),
             bstats: Vec::new(),
@@ -330,7 +339,31 @@ impl Sim {
     pub fn set_gap_skip(&mut self, on: bool) {
         self.nl.keep_gaps = on && self.k_slots > 1;
         self.nl.gap_until.clear();
+        self.set_filling();
         self.request_rebuild();
+    }
+
+    /// Puts the pair slots in the form the scene now needs: `filled` flags when pairs are
+    /// skipped as apart and sleeping is off, every slot true otherwise.
+    fn set_filling(&mut self) {
+        let want = self.nl.keep_gaps && self.sleep.is_none();
+        if want == self.filling {
+            return;
+        }
+        if want {
+            // Every slot holds its force: all filled.
+            self.filled.clear();
+            self.filled.resize(self.out.len(), 1);
+        } else {
+            // A slot not filled holds an old force: its true one is zero.
+            for (o, &f) in self.out.iter_mut().zip(&self.filled) {
+                if f == 0 {
+                    *o = PairOut::default();
+                }
+            }
+            self.filled.clear();
+        }
+        self.filling = want;
     }
 
     /// Listed pair evaluations skipped so far by [`Sim::set_gap_skip`]'s rule.
@@ -443,6 +476,7 @@ impl Sim {
             self.wake_all();
         }
         self.sleep = sleep;
+        self.set_filling();
     }
 
     /// Whether each step measures the unbalanced-force ratio (on by default; a scene turns it
@@ -755,15 +789,18 @@ impl Sim {
                 }
             }
         }
-        // A pair skipped as apart (`NeighborList::gap_until`, carried) is read with the zero
-        // slot its last evaluation wrote, so the slots move with their pairs or start at zero.
+        // A pair skipped as apart (`NeighborList::gap_until`, carried) is not written by the
+        // pair pass: with sleeping on, its slot is the zero its last evaluation wrote, moved
+        // with the pair; off, no slot is filled until the pair pass fills it.
         if let Some(old) = old_pairs {
             self.out = carry_by_pair(&self.caps, &old, &self.out, &self.nl.pairs);
-        } else if self.nl.keep_gaps {
-            self.out.clear();
         }
         let p = self.nl.pairs.len();
         self.out.resize(p, PairOut::default());
+        if self.filling {
+            self.filled.clear();
+            self.filled.resize(p, 0);
+        }
         self.live.clear();
         self.live.resize(p, 1);
 
@@ -795,6 +832,7 @@ impl Sim {
             + self.moved.capacity()
             + self.slack.capacity() * size_of::<f64>()
             + self.out.capacity() * size_of::<PairOut>()
+            + self.filled.capacity()
             + self.live.capacity()
             + self.wall_hist.capacity() * size_of::<Vec3>()
             + self.nl.bytes()

@@ -109,6 +109,7 @@ impl Sim {
                     hc: &mut [Vec3],
                     lc: &mut [u8],
                     gc: &mut [f64],
+                    fc: &mut [u8],
                     st: &mut PairChunkStats| {
             *st = PairChunkStats::default();
             let pc = &pairs[start..start + oc.len()];
@@ -131,8 +132,8 @@ impl Sim {
             macro_rules! run {
                 ($scratch:ident, $fric:literal, $rot:literal, $one:literal) => {
                     eval_pairs::<$fric, $rot, $one>(
-                        pc, oc, hc, lc, gc, caps, half, kin, &coef, dt, $scratch, balance, lanes,
-                        &mut on,
+                        pc, oc, hc, lc, gc, fc, caps, half, kin, &coef, dt, $scratch, balance,
+                        lanes, &mut on,
                     )
                 };
             }
@@ -164,6 +165,7 @@ impl Sim {
             hist,
             live,
             gap: &mut self.nl.gap_until,
+            filled: &mut self.filled,
         };
         for_chunks(bounds, slots, &mut self.pstats, 0, &work);
         let mut r = PairPassReport::default();
@@ -204,6 +206,7 @@ struct Slots<'a> {
     hist: &'a mut [Vec3],
     live: &'a mut [u8],
     gap: &'a mut [f64],
+    filled: &'a mut [u8],
 }
 
 impl<'a> Slots<'a> {
@@ -220,18 +223,21 @@ impl<'a> Slots<'a> {
         let (h1, h2) = cut(self.hist, at);
         let (l1, l2) = cut(self.live, at);
         let (g1, g2) = cut(self.gap, at);
+        let (f1, f2) = cut(self.filled, at);
         (
             Slots {
                 out: o1,
                 hist: h1,
                 live: l1,
                 gap: g1,
+                filled: f1,
             },
             Slots {
                 out: o2,
                 hist: h2,
                 live: l2,
                 gap: g2,
+                filled: f2,
             },
         )
     }
@@ -246,8 +252,16 @@ fn for_chunks<F>(
     first_chunk: usize,
     f: &F,
 ) where
-    F: Fn(usize, usize, &mut [PairOut], &mut [Vec3], &mut [u8], &mut [f64], &mut PairChunkStats)
-        + Sync,
+    F: Fn(
+            usize,
+            usize,
+            &mut [PairOut],
+            &mut [Vec3],
+            &mut [u8],
+            &mut [f64],
+            &mut [u8],
+            &mut PairChunkStats,
+        ) + Sync,
 {
     match stats.len() {
         0 => {}
@@ -258,6 +272,7 @@ fn for_chunks<F>(
             slots.hist,
             slots.live,
             slots.gap,
+            slots.filled,
             &mut stats[0],
         ),
         n => {
@@ -293,6 +308,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
     hc: &mut [Vec3],
     lc: &mut [u8],
     gc: &mut [f64],
+    fc: &mut [u8],
     caps: &[CapsuleWorld],
     half: &[f64],
     kin: &[Kin],
@@ -377,6 +393,9 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                     if !gc.is_empty() {
                         gc[g0] = 0.0;
                     }
+                    if !fc.is_empty() {
+                        fc[g0] = 1;
+                    }
                     let (ratio, elastic) = pair_force::<FRIC, ROT>(
                         &geometry,
                         ci,
@@ -401,7 +420,11 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                         gc[g0] = travel + a.gap_m(reach);
                     }
                     *h = Vec3::zeros();
-                    oc[g0] = PairOut::default();
+                    if fc.is_empty() {
+                        oc[g0] = PairOut::default();
+                    } else {
+                        fc[g0] = 0;
+                    }
                 }
             }
         } else {
@@ -414,6 +437,11 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                     &mut []
                 } else {
                     &mut gc[g0..g1]
+                },
+                if fc.is_empty() {
+                    &mut []
+                } else {
+                    &mut fc[g0..g1]
                 },
                 caps,
                 half,
@@ -438,6 +466,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     oc: &mut [PairOut],
     hc: &mut [Vec3],
     gc: &mut [f64],
+    fc: &mut [u8],
     caps: &[CapsuleWorld],
     half: &[f64],
     ki: &Kin,
@@ -451,6 +480,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     s.cands.clear();
     s.member_of.clear();
     let track = !gc.is_empty();
+    let fills = !fc.is_empty();
     let travel = ki.travel_m + kj.travel_m;
     let mut apart_skips = 0;
     // Most listed members of a group do not touch: they only clear their slots (and drop
@@ -465,12 +495,16 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         }
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let reach = ci.radius + cj.radius;
-        oc[m] = PairOut::default();
         let hij = || (half[i as usize], half[j as usize]);
         match contact_geometry(ci, cj, hij, ki, kj, reach) {
             Ok(c) => {
                 if track {
                     gc[m] = 0.0;
+                }
+                // Filled below if it leads its group.
+                oc[m] = PairOut::default();
+                if fills {
+                    fc[m] = 0;
                 }
                 s.cands.push(Candidate {
                     overlap: reach - c.distance,
@@ -484,6 +518,11 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
             Err(a) => {
                 if track {
                     gc[m] = travel + a.gap_m(reach);
+                }
+                if fills {
+                    fc[m] = 0;
+                } else {
+                    oc[m] = PairOut::default();
                 }
                 if FRIC {
                     hc[m] = Vec3::zeros();
@@ -505,6 +544,9 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
             pair_force::<FRIC, ROT>(&geometry, ci, cj, ki, kj, coef, dt, &mut h, &mut oc[mw]);
         if FRIC {
             hc[mw] = h;
+        }
+        if fills {
+            fc[mw] = 1;
         }
         on(PhysicalContact {
             pair: first + mw,
@@ -577,6 +619,9 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
             continue;
         }
         let mw = s.member_of[w];
+        if fills {
+            fc[mw] = 1;
+        }
         let (nsum, psum, wsum, elastic, ratio) = s.sums[w];
         let mut geometry = s.geometry[w];
         let nn = nsum.norm();

@@ -328,6 +328,7 @@ mod tests {
                 &mut hc,
                 &mut [],
                 &mut [],
+                &mut [],
                 caps,
                 &vec![0.0; caps.len()],
                 kin,

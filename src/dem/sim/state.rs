@@ -78,6 +78,7 @@ impl Sim {
             vec![super::PairOut::default(); s.pairs.len()]
         };
         sim.sleep = s.sleep;
+        sim.set_filling();
         sim.nl.pairs = s.pairs;
         sim.nl.history = s.history;
         sim.wall_hist = s.wall_hist;
