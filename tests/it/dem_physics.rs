@@ -375,23 +375,30 @@ fn little_pile_with(
         p.skin_m = skin;
         let mut sim = Sim::new(p, vec![t, s], walls).unwrap();
         sim.set_partial_refresh(partial_refresh);
-        for k in 0..300 {
-            let x = lattice_site(k, 5, 0.035, 0.018, 0.035);
-            sim.add_body(
-                k % 2,
-                1.0,
-                x,
-                Quat::uniform((k as f64 * 0.618) % 1.0, 0.3, 0.9),
-                Vec3::new(0.1, -0.05, 0.0),
-                Vec3::zeros(),
-            )
-            .unwrap();
-        }
+        add_lattice(&mut sim, 300, 2, (0.035, 0.018, 0.035), Vec3::zeros());
         for _ in 0..steps {
             sim.step().unwrap();
         }
         sim
     })
+}
+
+/// `n` bodies on a lattice of 5 × 5 per layer (`(spacing, z0, dz)`, m), templates taken in
+/// turn from the first `kinds`, turned each its own way, drifting at 0.1 m/s in x and −0.05
+/// in y, spinning at `w`, rad/s.
+fn add_lattice(sim: &mut Sim, n: usize, kinds: usize, (spacing, z0, dz): (f64, f64, f64), w: Vec3) {
+    for k in 0..n {
+        let x = lattice_site(k, 5, spacing, z0, dz);
+        sim.add_body(
+            k % kinds,
+            1.0,
+            x,
+            Quat::uniform((k as f64 * 0.618) % 1.0, 0.3, 0.9),
+            Vec3::new(0.1, -0.05, 0.0),
+            w,
+        )
+        .unwrap();
+    }
 }
 
 fn same_bits(a: &Sim, b: &Sim) -> bool {
@@ -490,18 +497,13 @@ fn gap_pile_sleeping(
         p.skin_m = 3e-3;
         let mut sim = Sim::new(p, vec![near, tetrapod(), sphere(6.0)], walls).unwrap();
         sim.set_gap_skip(skip);
-        for k in 0..180 {
-            let x = lattice_site(k, 5, 0.03, 0.015, 0.03);
-            sim.add_body(
-                k % 3,
-                1.0,
-                x,
-                Quat::uniform((k as f64 * 0.618) % 1.0, 0.3, 0.9),
-                Vec3::new(0.1, -0.05, 0.0),
-                Vec3::new(0.0, 3.0, -2.0),
-            )
-            .unwrap();
-        }
+        add_lattice(
+            &mut sim,
+            180,
+            3,
+            (0.03, 0.015, 0.03),
+            Vec3::new(0.0, 3.0, -2.0),
+        );
         let mut most_asleep = 0;
         for step in 0..steps {
             if let Some((on, off)) = sleep {

@@ -5,9 +5,13 @@
 //! its parallel work items are cut only between body pairs (about [`PAIR_CHUNK`] pairs each,
 //! boundaries fixed by the list, never by the thread count). A body pair with one listed
 //! capsule pair (every sphere pair) takes the plain kernel; one with several is resolved as a
-//! group: the geometry of each member, the merge rule, the force of each physical contact from
-//! its deepest member with the group's shared tangential spring. Each item writes only its own
-//! slots, so the pass is bit-identical for any thread count.
+//! group: the geometry of each member, the merge rule, the weighted forces of its members.
+//! Each item writes only its own slots, so the pass is bit-identical for any thread count.
+//!
+//! In scenes of several capsules per body a pair found apart is skipped until its two bodies
+//! have travelled its gap (`NeighborList::gap_until`, [`Kin::travel_m`]): it cannot touch
+//! earlier, and its force and spring stay the zeros its last evaluation left. With sleeping
+//! off, only touching pairs' slots are written, and flagged (`Sim::filled`).
 
 use super::merge::{
     Candidate, MergeScratch, adopt_springs, resolve, skipped, skipped_take_leaders_springs,
@@ -287,8 +291,9 @@ fn for_chunks<F>(
     }
 }
 
-/// Evaluates a run of listed pairs (whole body-pair groups): writes every pair's output and
-/// spring and reports each physical contact to `on` (in list order of the carrying pair).
+/// Evaluates a run of listed pairs (whole body-pair groups): writes every evaluated pair's
+/// output (with `fc`, its flags: only touching pairs' slots, flagged 1) and spring, skips the
+/// pairs `gc` says are still apart, and reports each physical contact to `on` (in list order of the carrying pair).
 /// The groups of two sleeping bodies keep their slots and springs (frozen, [`super::sleep`]);
 /// returns how many physical contacts they hold (their non-zero slots: a group writes each
 /// contact's force into one member) and, when `balance`, the sum of those forces'
@@ -799,6 +804,16 @@ mod tests {
         (world, short_half_m(&c, 1.0))
     }
 
+    /// Uniform numbers in [0, 1) from a xorshift generator seeded with `seed` (not 0).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     fn kin(x: Vec3) -> Kin {
         Kin {
             x,
@@ -813,13 +828,7 @@ mod tests {
     /// still leave the pair apart, and the gap must be tight where the solve gave it.
     #[test]
     fn the_gap_of_a_pair_apart_is_never_more_than_it_can_close() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(0x9e37_79b9_7f4a_7c15);
         let (mut by_centres, mut by_axes, mut tight) = (0, 0, 0);
         for trial in 0..30_000 {
             let r = 0.004;
@@ -884,13 +893,7 @@ mod tests {
     /// solve called directly as the reference. Every result must be the solve's, bit for bit.
     #[test]
     fn the_bounding_test_of_short_capsules_changes_no_contact() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(0x2545_f491_4f6c_dd1d);
         let (mut touching, mut skipped) = (0, 0);
         for trial in 0..20_000 {
             let r = 0.005;
