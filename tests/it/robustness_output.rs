@@ -343,8 +343,10 @@ fn tree(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
     out
 }
 
-/// `aggfab run` (shape → slice → thermal → compensate, about half a second) killed 14 times at
-/// random moments, every other time with `--force` (finished stages are then replaced): after
+/// `aggfab run` (shape → slice → thermal → compensate, 3–4 s on a 2-core machine) killed at
+/// random moments, every other time with `--force` (finished stages are then replaced), 14 times
+/// or more until at least 4 kills have landed inside a run (a run without `--force` over a
+/// finished cache ends in milliseconds, so only about half the starts can be caught): after
 /// each kill the scene file is untouched, every published output and every finished stage
 /// directory (one holding `result.json`) is byte for byte what the completed run ends with, and
 /// anything else is a temporary (`.<name>.aggfab-tmp-<pid>` at the top, `.<stage>-….tmp-…` in
@@ -377,7 +379,7 @@ fn run_killed_at_random_moments_leaves_only_complete_outputs_and_stages() {
     ];
     // One complete run for the timing (in a scratch directory, so the kills start from nothing).
     let scratch = tempfile::tempdir().unwrap();
-    let full = run_ok(
+    let cold = run_ok(
         aggfab()
             .arg("run")
             .arg(&scene)
@@ -385,11 +387,25 @@ fn run_killed_at_random_moments_leaves_only_complete_outputs_and_stages() {
             .arg(scratch.path())
             .stdout(Stdio::null()),
     );
+    // A second, forced run: the first may be slowed by a cold page cache or by the tests beside
+    // it, and a draw scaled to a slow run lands mostly after the run has ended.
+    let warm = run_ok(
+        aggfab()
+            .arg("run")
+            .arg(&scene)
+            .arg("--out")
+            .arg(scratch.path())
+            .arg("--force")
+            .stdout(Stdio::null()),
+    );
+    let full = cold.min(warm);
     let mut seen: Vec<(String, std::collections::BTreeMap<String, Vec<u8>>)> = Vec::new();
     let mut killed_runs = 0;
-    for k in 0..14 {
+    let mut k = 0;
+    while k < 14 || (killed_runs < 4 && k < 60) {
         let what = format!("seed {seed}, kill {k}");
-        let child = run(k % 2 == 1).spawn().unwrap();
+        k += 1;
+        let child = run(k % 2 == 0).spawn().unwrap();
         std::thread::sleep(full.mul_f64(1.2 * rng.uniform()));
         killed_runs += kill(child) as usize;
         assert_eq!(
@@ -437,9 +453,9 @@ fn run_killed_at_random_moments_leaves_only_complete_outputs_and_stages() {
                 .unwrap_or_else(|e| panic!("{what}: summary.json is not whole: {e}"));
         }
     }
-    eprintln!("run: seed {seed}, 14 starts, {killed_runs} killed before they finished");
+    eprintln!("run: seed {seed}, {k} starts, {killed_runs} killed before they finished");
     assert!(
-        killed_runs >= 3,
+        killed_runs >= 4,
         "seed {seed}: too few kills landed inside a run"
     );
     run_ok(&mut run(false));
