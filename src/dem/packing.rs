@@ -106,6 +106,14 @@ pub struct RunStats {
     /// Mean particle–particle contacts per body (physical contacts: one per touch).
     pub coordination: f64,
     pub neighbor_builds: u64,
+    /// Listed capsule pairs summed over the steps of this process's part of the run (a resume
+    /// counts from itself; 0: not counted, e.g. a packing read back from another engine).
+    #[serde(default)]
+    pub pair_steps_listed: u64,
+    /// Of those, the evaluations skipped because the pair was apart by more than its two
+    /// bodies had travelled since (the same results as evaluating them).
+    #[serde(default)]
+    pub pair_steps_skipped: u64,
     pub settled: bool,
     pub stop_reason: String,
     pub features: Option<Features>,
@@ -206,6 +214,10 @@ pub struct RunFigures {
     /// Largest overlap / dp over the run (`None`: only the final state is known).
     pub max_overlap_dp_run: Option<f64>,
     pub neighbor_builds: u64,
+    /// See [`RunStats::pair_steps_listed`] (0: not counted).
+    pub pair_steps_listed: u64,
+    /// See [`RunStats::pair_steps_skipped`].
+    pub pair_steps_skipped: u64,
     pub settled: bool,
     pub stop_reason: String,
     pub features: Option<Features>,
@@ -321,6 +333,8 @@ impl Packing {
             wall_contacts,
             coordination: 2.0 * pair_contacts as f64 / n.max(1) as f64,
             neighbor_builds: run.neighbor_builds,
+            pair_steps_listed: run.pair_steps_listed,
+            pair_steps_skipped: run.pair_steps_skipped,
             settled: run.settled,
             stop_reason: run.stop_reason,
             features: run.features,

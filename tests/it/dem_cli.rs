@@ -146,6 +146,13 @@ fn json_has_the_contract_keys() {
     // 12 bodies = 2 batches of 9 and 3 at 0.11 s, plus settling.
     assert!(v["simulated_s"].as_f64().unwrap() > 0.11 + 0.2);
     assert!(v["max_overlap_dp"].as_f64().unwrap() < 0.3);
+    // The pair counters: some listed pair-steps skipped as apart, never more than were listed.
+    let listed = v["pair_steps_listed"].as_u64().unwrap();
+    let skipped = v["pair_steps_skipped"].as_u64().unwrap();
+    assert!(
+        listed > 0 && skipped > 0 && skipped <= listed,
+        "{listed} {skipped}"
+    );
 }
 
 /// Runs a pour with checkpoints every 0.2 s, kills it (SIGKILL) after a checkpoint exists,

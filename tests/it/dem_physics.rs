@@ -466,16 +466,20 @@ fn partial_list_refreshes_give_the_whole_rebuilds_bits() {
 /// 3 mm of skin, so that pairs are listed long before they touch, with the pair skip on or off;
 /// `sleep`: sleeping on from the first step to the second of the pair (the SPEC pour's
 /// thresholds), and the most bodies asleep at once.
-fn gap_pile(threads: usize, skip: bool, steps: usize) -> Sim {
-    gap_pile_sleeping(threads, skip, steps, None).0
+fn gap_pile(threads: usize, skip: bool, steps: usize) -> (Sim, u64) {
+    let (sim, _, listed) = gap_pile_sleeping(threads, skip, steps, None);
+    (sim, listed)
 }
+
+/// The pile, its most bodies asleep at once, and its listed pairs summed over the steps (the
+/// list a step's pair pass used is the one the step leaves).
 
 fn gap_pile_sleeping(
     threads: usize,
     skip: bool,
     steps: usize,
     sleep: Option<(usize, usize)>,
-) -> (Sim, usize) {
+) -> (Sim, usize, u64) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -505,6 +509,7 @@ fn gap_pile_sleeping(
             Vec3::new(0.0, 3.0, -2.0),
         );
         let mut most_asleep = 0;
+        let mut listed = 0u64;
         for step in 0..steps {
             if let Some((on, off)) = sleep {
                 if step == on {
@@ -519,9 +524,10 @@ fn gap_pile_sleeping(
                 }
             }
             sim.step().unwrap();
+            listed += sim.listed_pairs() as u64;
             most_asleep = most_asleep.max(sim.n_asleep());
         }
-        (sim, most_asleep)
+        (sim, most_asleep, listed)
     })
 }
 
@@ -532,8 +538,8 @@ fn skipping_pairs_apart_keeps_the_bits_when_sleeping_starts_and_stops() {
     // turning it on and off converts the slots. The same pile with the skip off (every slot
     // always true) is the reference, bit for bit; bodies must have slept for this to test
     // the frozen slots.
-    let (off, asleep_off) = gap_pile_sleeping(2, false, 30000, Some((14000, 26000)));
-    let (on, asleep_on) = gap_pile_sleeping(2, true, 30000, Some((14000, 26000)));
+    let (off, asleep_off, _) = gap_pile_sleeping(2, false, 30000, Some((14000, 26000)));
+    let (on, asleep_on, _) = gap_pile_sleeping(2, true, 30000, Some((14000, 26000)));
     assert!(asleep_off > 10, "only {asleep_off} bodies slept");
     assert_eq!(asleep_off, asleep_on);
     assert!(on.pairs_skipped() > 0);
@@ -548,22 +554,30 @@ fn skipping_pairs_apart_by_more_than_their_bodies_travelled_keeps_the_bits() {
     // The skip (NeighborList::gap_until) leaves out only pairs that cannot touch yet, whose
     // slots and springs are the zeros their last evaluation wrote: positions and orientations
     // bit for bit with it on and off, on 1 and 2 threads. It must have skipped most
-    // evaluations of this pile (its listed pairs are mostly apart) for this to test anything.
+    // evaluations of this pile (its listed pairs are mostly apart: 95 % of the listed
+    // pair-steps were skipped when this was written) for this to test anything; the counters
+    // are the listed pairs summed step by step, and the same on any thread count.
     let steps = 15000;
-    let off = gap_pile(1, false, steps);
+    let (off, _) = gap_pile(1, false, steps);
     assert!(
         off.last.pair_contacts > 50,
         "the pile must be touching: {}",
         off.last.pair_contacts
     );
     assert_eq!(off.pairs_skipped(), 0);
+    let mut skipped_1 = None;
     for threads in [1, 2] {
-        let on = gap_pile(threads, true, steps);
-        let evaluations = (on.listed_pairs() * steps) as u64;
+        let (on, evaluations) = gap_pile(threads, true, steps);
+        assert_eq!(on.pair_steps_listed(), evaluations, "{threads} threads");
         assert!(
-            on.pairs_skipped() * 4 > evaluations,
-            "{threads} threads: only {} of ~{evaluations} pair evaluations skipped",
+            on.pairs_skipped() * 5 > evaluations * 4,
+            "{threads} threads: only {} of {evaluations} listed pair-steps skipped",
             on.pairs_skipped()
+        );
+        assert_eq!(
+            *skipped_1.get_or_insert(on.pairs_skipped()),
+            on.pairs_skipped(),
+            "the skip depends on the thread count"
         );
         assert!(
             same_bits(&off, &on),

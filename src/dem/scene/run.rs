@@ -835,6 +835,8 @@ impl SceneRun {
             kinetic_energy_j: sim.kinetic_energy_j(),
             max_overlap_dp_run: Some(sim.max_overlap_dp_run()),
             neighbor_builds: sim.neighbor_builds(),
+            pair_steps_listed: sim.pair_steps_listed(),
+            pair_steps_skipped: sim.pairs_skipped(),
             settled: self.state.settled,
             stop_reason: self.state.stop_reason.clone(),
             features: Some(sim.features),

@@ -233,8 +233,11 @@ pub struct Sim {
     /// Sphere pairs go through the four-lane kernel ([`pairs_x4`]) where the CPU has it; the
     /// same bits either way ([`Sim::set_lane_kernel`]).
     lanes: bool,
-    /// Listed pair evaluations skipped as apart, since the start (not checkpointed).
+    /// Listed pair evaluations skipped as apart, since this `Sim` was made or restored (not
+    /// checkpointed).
     pairs_skipped: u64,
+    /// Listed pair-steps over the same span: the pairs in the list, summed over the steps.
+    pair_steps_listed: u64,
 }
 
 /// The serialisable part of a [`Sim`] (checkpoints).
@@ -330,6 +333,7 @@ impl Sim {
             measure_balance: true,
             lanes: pairs_x4::available(),
             pairs_skipped: 0,
+            pair_steps_listed: 0,
         })
     }
 
@@ -369,6 +373,12 @@ impl Sim {
     /// Listed pair evaluations skipped so far by [`Sim::set_gap_skip`]'s rule.
     pub fn pairs_skipped(&self) -> u64 {
         self.pairs_skipped
+    }
+
+    /// The listed pairs summed over the steps, over the span of [`Sim::pairs_skipped`]: the
+    /// evaluations the pair pass would do with no skip and no sleeping.
+    pub fn pair_steps_listed(&self) -> u64 {
+        self.pair_steps_listed
     }
 
     /// Use the four-lane sphere pair kernel (default: where the CPU has it) or the scalar one.
@@ -694,6 +704,7 @@ impl Sim {
         }
         let pr = self.pair_pass();
         self.pairs_skipped += pr.skipped;
+        self.pair_steps_listed += self.nl.pairs.len() as u64;
         let report = self.body_pass(&pr);
         self.time_s += self.params.dt_s;
         self.steps += 1;

@@ -499,6 +499,8 @@ fn build_packing(
         kinetic_energy_j: ke_body * n as f64,
         max_overlap_dp_run: None,
         neighbor_builds: 0,
+        pair_steps_listed: 0,
+        pair_steps_skipped: 0,
         settled,
         stop_reason: format!("LAMMPS run of {} steps ({} ranks)", steps, ranks),
         features: None,
