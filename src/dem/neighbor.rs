@@ -12,7 +12,7 @@
 
 use super::Vec3;
 use super::segment::closest_parameters;
-use super::sim::team::Team;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// World data of one capsule slot, SI. `radius == 0` marks an unused slot (bodies of a scene
@@ -197,33 +197,36 @@ impl NeighborList {
 
     /// Rebuilds the list for `caps` (slots grouped by body, `k` per body) with `skin`, carrying
     /// the tangential history of pairs that stay in the list.
-    pub(crate) fn rebuild(
+    pub fn rebuild(
         &mut self,
         caps: &[CapsuleWorld],
         n_bodies: usize,
         skin: f64,
         keep_history: bool,
         chunk_pairs: usize,
-        team: &mut Team,
     ) {
         self.builds += 1;
         let n = caps.len();
         let mut new_pairs: Vec<(u32, u32)> = Vec::new();
         if let Some(grid) = self.grid(caps, skin) {
             const CH: usize = 256;
-            let mut per: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n.div_ceil(CH)];
-            team.for_each_mut(&mut per, |chunk, out| {
-                let mut js: Vec<u32> = Vec::new();
-                for i in chunk * CH..((chunk + 1) * CH).min(n) {
-                    if caps[i].radius <= 0.0 {
-                        continue;
+            let per: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CH))
+                .into_par_iter()
+                .map(|chunk| {
+                    let mut out = Vec::new();
+                    let mut js: Vec<u32> = Vec::new();
+                    for i in chunk * CH..((chunk + 1) * CH).min(n) {
+                        if caps[i].radius <= 0.0 {
+                            continue;
+                        }
+                        js.clear();
+                        grid.walk(caps, i, |j| (j as usize > i).then_some(skin), &mut js);
+                        js.sort_unstable();
+                        out.extend(js.iter().map(|&j| (i as u32, j)));
                     }
-                    js.clear();
-                    grid.walk(caps, i, |j| (j as usize > i).then_some(skin), &mut js);
-                    js.sort_unstable();
-                    out.extend(js.iter().map(|&j| (i as u32, j)));
-                }
-            });
+                    out
+                })
+                .collect();
             new_pairs.reserve(per.iter().map(|v| v.len()).sum());
             for v in per {
                 new_pairs.extend(v);
@@ -261,7 +264,7 @@ impl NeighborList {
     /// is refreshed again. The list is the one a full rebuild gives up to pairs apart (which
     /// give no force), in the same order: the forces are the same bits.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn refresh(
+    pub fn refresh(
         &mut self,
         caps: &[CapsuleWorld],
         n_bodies: usize,
@@ -270,7 +273,6 @@ impl NeighborList {
         chunk_pairs: usize,
         moved: &[bool],
         slack: &[f64],
-        team: &mut Team,
     ) {
         self.builds += 1;
         self.refreshes += 1;
@@ -287,27 +289,31 @@ impl NeighborList {
         let mut fresh: Vec<(u32, u32)> = Vec::new();
         if let Some(grid) = self.grid(caps, skin + max_slack) {
             const CH: usize = 64;
-            let mut per: Vec<Vec<(u32, u32)>> = vec![Vec::new(); movers.len().div_ceil(CH)];
-            team.for_each_mut(&mut per, |c, out| {
-                let mut js: Vec<u32> = Vec::new();
-                for &i in &movers[c * CH..((c + 1) * CH).min(movers.len())] {
-                    js.clear();
-                    // A pair of two movers is found once, from its lower capsule.
-                    let reach = |j: u32| {
-                        let j = j as usize;
-                        if moved[j] {
-                            (j > i).then_some(skin)
-                        } else {
-                            Some(skin + slack[j])
-                        }
-                    };
-                    grid.walk(caps, i, reach, &mut js);
-                    out.extend(js.iter().map(|&j| {
-                        let (a, b) = (i.min(j as usize), i.max(j as usize));
-                        (a as u32, b as u32)
-                    }));
-                }
-            });
+            let per: Vec<Vec<(u32, u32)>> = movers
+                .par_chunks(CH)
+                .map(|chunk| {
+                    let mut out = Vec::new();
+                    let mut js: Vec<u32> = Vec::new();
+                    for &i in chunk {
+                        js.clear();
+                        // A pair of two movers is found once, from its lower capsule.
+                        let reach = |j: u32| {
+                            let j = j as usize;
+                            if moved[j] {
+                                (j > i).then_some(skin)
+                            } else {
+                                Some(skin + slack[j])
+                            }
+                        };
+                        grid.walk(caps, i, reach, &mut js);
+                        out.extend(js.iter().map(|&j| {
+                            let (a, b) = (i.min(j as usize), i.max(j as usize));
+                            (a as u32, b as u32)
+                        }));
+                    }
+                    out
+                })
+                .collect();
             for v in per {
                 fresh.extend(v);
             }
@@ -523,7 +529,7 @@ mod tests {
         let skin = 1.0;
         let mut caps = vec![sphere(0.0, 0.0, 0), sphere(3.0, 0.0, 1)];
         let mut nl = NeighborList::default();
-        nl.rebuild(&caps, 2, skin, false, 64, &mut Team::new(1));
+        nl.rebuild(&caps, 2, skin, false, 64);
         assert!(nl.pairs.is_empty());
         let ref1 = caps[1].a;
         caps[1] = sphere(3.24, 0.0, 1);
@@ -531,16 +537,7 @@ mod tests {
         let slack = [0.0, (caps[1].a - ref1).norm()];
         let gap = (caps[1].a - caps[0].a).norm() - 2.0;
         assert!(gap > skin && gap < skin + slack[1], "gap {gap}");
-        nl.refresh(
-            &caps,
-            2,
-            skin,
-            false,
-            64,
-            &[true, false],
-            &slack,
-            &mut Team::new(1),
-        );
+        nl.refresh(&caps, 2, skin, false, 64, &[true, false], &slack);
         // The motion the rebuild rule still allows, and the overlap it reaches.
         let ref0 = caps[0].a;
         let p1 = Vec3::new(2.51, 0.0, 0.0);

@@ -23,7 +23,7 @@ mod pairs_x4;
 pub mod records;
 pub mod sleep;
 pub mod state;
-pub(crate) mod team;
+mod team;
 
 pub use integrate::{DashpotVelocity, Integrator};
 pub use pairs::PairOut;
@@ -787,14 +787,8 @@ impl Sim {
         // A refresh walks the movers only; past a quarter of the capsules a whole rebuild,
         // which also resets everyone's reference, costs no more.
         if self.full_rebuild || !self.partial_refresh || movers * 4 > self.caps.len() {
-            self.nl.rebuild(
-                &self.caps,
-                self.kin.len(),
-                skin,
-                keep,
-                PAIR_CHUNK,
-                &mut self.team,
-            );
+            self.nl
+                .rebuild(&self.caps, self.kin.len(), skin, keep, PAIR_CHUNK);
             for (r, c) in self.cap_ref.iter_mut().zip(&self.caps) {
                 *r = [c.a, c.b];
             }
@@ -807,7 +801,6 @@ impl Sim {
                 PAIR_CHUNK,
                 &self.moved,
                 &self.slack,
-                &mut self.team,
             );
             for ((r, c), &m) in self.cap_ref.iter_mut().zip(&self.caps).zip(&self.moved) {
                 if m {
