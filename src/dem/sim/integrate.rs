@@ -14,6 +14,7 @@ use crate::dem::neighbor::CapsuleWorld;
 use crate::dem::rotation::{Quat, free_rotation, omega_from_l};
 use crate::dem::walls::{Wall, WallContact, WallScratch, body_wall_contacts, sphere_wall_contact};
 use crate::error::{Error, Result};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Bodies per parallel work item.
@@ -143,35 +144,37 @@ impl Sim {
         let k = self.k_slots;
         let nw = self.walls.len();
         let sleep = self.sleep.is_some();
-        // One work item per chunk of bodies, with its capsules, wall springs and stats.
-        let team = &mut self.team;
-        let chunks = self
-            .kin
-            .chunks_mut(BODY_CHUNK)
-            .zip(self.bodies.chunks_mut(BODY_CHUNK))
-            .zip(self.caps.chunks_mut(BODY_CHUNK * k))
-            .zip(self.cap_ref.chunks(BODY_CHUNK * k))
-            .zip(self.bstats.iter_mut());
         if ctx.wall_fric {
-            let mut items: Vec<_> = chunks
-                .zip(self.wall_hist.chunks_mut(2 * BODY_CHUNK * k * nw))
-                .collect();
-            team.for_each_mut(&mut items, |c, (((((kn, bd), cp), rf), st), wh)| {
-                if sleep {
-                    ctx.chunk::<true>(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
-                } else {
-                    ctx.chunk::<false>(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
-                }
-            });
+            self.kin
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(self.bodies.par_chunks_mut(BODY_CHUNK))
+                .zip(self.caps.par_chunks_mut(BODY_CHUNK * k))
+                .zip(self.cap_ref.par_chunks(BODY_CHUNK * k))
+                .zip(self.wall_hist.par_chunks_mut(2 * BODY_CHUNK * k * nw))
+                .zip(self.bstats.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, (((((kn, bd), cp), rf), wh), st))| {
+                    if sleep {
+                        ctx.chunk::<true>(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
+                    } else {
+                        ctx.chunk::<false>(c * BODY_CHUNK, kn, bd, cp, rf, wh, st)
+                    }
+                });
         } else {
-            let mut items: Vec<_> = chunks.collect();
-            team.for_each_mut(&mut items, |c, ((((kn, bd), cp), rf), st)| {
-                if sleep {
-                    ctx.chunk::<true>(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
-                } else {
-                    ctx.chunk::<false>(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
-                }
-            });
+            self.kin
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(self.bodies.par_chunks_mut(BODY_CHUNK))
+                .zip(self.caps.par_chunks_mut(BODY_CHUNK * k))
+                .zip(self.cap_ref.par_chunks(BODY_CHUNK * k))
+                .zip(self.bstats.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((((kn, bd), cp), rf), st))| {
+                    if sleep {
+                        ctx.chunk::<true>(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
+                    } else {
+                        ctx.chunk::<false>(c * BODY_CHUNK, kn, bd, cp, rf, &mut [], st)
+                    }
+                });
         }
         let mut rep = StepReport::default();
         let mut disp2: f64 = 0.0;

@@ -23,7 +23,6 @@ mod pairs_x4;
 pub mod records;
 pub mod sleep;
 pub mod state;
-mod team;
 
 pub use integrate::{DashpotVelocity, Integrator};
 pub use pairs::PairOut;
@@ -239,8 +238,6 @@ pub struct Sim {
     pairs_skipped: u64,
     /// Listed pair-steps over the same span: the pairs in the list, summed over the steps.
     pair_steps_listed: u64,
-    /// The threads of the pair and body passes, as many as the rayon pool the steps run in.
-    team: team::Team,
 }
 
 /// The serialisable part of a [`Sim`] (checkpoints).
@@ -337,7 +334,6 @@ impl Sim {
             lanes: pairs_x4::available(),
             pairs_skipped: 0,
             pair_steps_listed: 0,
-            team: team::Team::new(1),
         })
     }
 
@@ -702,10 +698,6 @@ impl Sim {
             self.time_s += self.params.dt_s;
             self.steps += 1;
             return Ok(());
-        }
-        let threads = rayon::current_num_threads();
-        if self.team.threads() != threads {
-            self.team = team::Team::new(threads);
         }
         if self.need_rebuild {
             self.rebuild();

@@ -171,20 +171,7 @@ impl Sim {
             gap: &mut self.nl.gap_until,
             filled: &mut self.filled,
         };
-        // One work item per chunk of the list, each with its own slots and stats.
-        let mut items = Vec::with_capacity(self.pstats.len());
-        let (mut rest, mut stats) = (slots, &mut self.pstats[..]);
-        for c in 0..stats.len() {
-            let (a, b) = rest.split_at((bounds[c + 1] - bounds[c]) as usize);
-            let (st, more) = std::mem::take(&mut stats)
-                .split_first_mut()
-                .expect("one stats slot per chunk");
-            items.push((bounds[c] as usize, a, st));
-            (rest, stats) = (b, more);
-        }
-        self.team.for_each_mut(&mut items, |c, (start, sl, st)| {
-            work(c, *start, sl.out, sl.hist, sl.live, sl.gap, sl.filled, st)
-        });
+        for_chunks(bounds, slots, &mut self.pstats, 0, &work);
         let mut r = PairPassReport::default();
         for s in &self.pstats {
             r.contacts += s.contacts;
@@ -257,6 +244,50 @@ impl<'a> Slots<'a> {
                 filled: f2,
             },
         )
+    }
+}
+
+/// Runs `f(chunk, first_pair, out, history, live, stats)` on every work item of `bounds` (pair
+/// indices, one more than items) in parallel; the slices are disjoint.
+fn for_chunks<F>(
+    bounds: &[u32],
+    slots: Slots<'_>,
+    stats: &mut [PairChunkStats],
+    first_chunk: usize,
+    f: &F,
+) where
+    F: Fn(
+            usize,
+            usize,
+            &mut [PairOut],
+            &mut [Vec3],
+            &mut [u8],
+            &mut [f64],
+            &mut [u8],
+            &mut PairChunkStats,
+        ) + Sync,
+{
+    match stats.len() {
+        0 => {}
+        1 => f(
+            first_chunk,
+            bounds[0] as usize,
+            slots.out,
+            slots.hist,
+            slots.live,
+            slots.gap,
+            slots.filled,
+            &mut stats[0],
+        ),
+        n => {
+            let mid = n / 2;
+            let (a, b) = slots.split_at((bounds[mid] - bounds[0]) as usize);
+            let (s1, s2) = stats.split_at_mut(mid);
+            rayon::join(
+                || for_chunks(&bounds[..=mid], a, s1, first_chunk, f),
+                || for_chunks(&bounds[mid..], b, s2, first_chunk + mid, f),
+            );
+        }
     }
 }
 
