@@ -377,27 +377,20 @@ fn run_killed_at_random_moments_leaves_only_complete_outputs_and_stages() {
         "part-compensated.stl",
         "summary.json",
     ];
-    // One complete run for the timing (in a scratch directory, so the kills start from nothing).
+    // Complete runs for the timing (in a scratch directory, so the kills start from nothing).
     let scratch = tempfile::tempdir().unwrap();
-    let cold = run_ok(
-        aggfab()
-            .arg("run")
-            .arg(&scene)
-            .arg("--out")
-            .arg(scratch.path())
-            .stdout(Stdio::null()),
-    );
+    let timed = |force: bool| {
+        let mut c = aggfab();
+        c.arg("run").arg(&scene).arg("--out").arg(scratch.path());
+        if force {
+            c.arg("--force");
+        }
+        run_ok(c.stdout(Stdio::null()))
+    };
+    let cold = timed(false);
     // A second, forced run: the first may be slowed by a cold page cache or by the tests beside
     // it, and a draw scaled to a slow run lands mostly after the run has ended.
-    let warm = run_ok(
-        aggfab()
-            .arg("run")
-            .arg(&scene)
-            .arg("--out")
-            .arg(scratch.path())
-            .arg("--force")
-            .stdout(Stdio::null()),
-    );
+    let warm = timed(true);
     let full = cold.min(warm);
     let mut seen: Vec<(String, std::collections::BTreeMap<String, Vec<u8>>)> = Vec::new();
     let mut killed_runs = 0;
