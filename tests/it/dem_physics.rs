@@ -473,7 +473,6 @@ fn gap_pile(threads: usize, skip: bool, steps: usize) -> (Sim, u64) {
 
 /// The pile, its most bodies asleep at once, and its listed pairs summed over the steps (the
 /// list a step's pair pass used is the one the step leaves).
-
 fn gap_pile_sleeping(
     threads: usize,
     skip: bool,
