@@ -360,13 +360,19 @@ fn run_killed_at_random_moments_leaves_only_complete_outputs_and_stages() {
     let scene_text = "goals = [\"stl\", \"gcode\", \"thermal\", \"compensated_stl\"]\n[part]\nshape = \"tetrapod\"\n";
     std::fs::write(&scene, scene_text).unwrap();
     let out = dir.path().join("out");
-    let run = |force: bool| {
+    // `aggfab run` of the scene into `dir` (stderr kept for `run_ok`'s message).
+    let run_into = |dir: &Path, force: bool| {
         let mut c = aggfab();
-        c.arg("run").arg(&scene).arg("--out").arg(&out);
+        c.arg("run").arg(&scene).arg("--out").arg(dir);
         if force {
             c.arg("--force");
         }
-        c.stdout(Stdio::null()).stderr(Stdio::null());
+        c.stdout(Stdio::null());
+        c
+    };
+    let run = |force: bool| {
+        let mut c = run_into(&out, force);
+        c.stderr(Stdio::null());
         c
     };
     let published = [
@@ -379,18 +385,10 @@ fn run_killed_at_random_moments_leaves_only_complete_outputs_and_stages() {
     ];
     // Complete runs for the timing (in a scratch directory, so the kills start from nothing).
     let scratch = tempfile::tempdir().unwrap();
-    let timed = |force: bool| {
-        let mut c = aggfab();
-        c.arg("run").arg(&scene).arg("--out").arg(scratch.path());
-        if force {
-            c.arg("--force");
-        }
-        run_ok(c.stdout(Stdio::null()))
-    };
-    let cold = timed(false);
+    let cold = run_ok(&mut run_into(scratch.path(), false));
     // A second, forced run: the first may be slowed by a cold page cache or by the tests beside
     // it, and a draw scaled to a slow run lands mostly after the run has ended.
-    let warm = timed(true);
+    let warm = run_ok(&mut run_into(scratch.path(), true));
     let full = cold.min(warm);
     let mut seen: Vec<(String, std::collections::BTreeMap<String, Vec<u8>>)> = Vec::new();
     let mut killed_runs = 0;
