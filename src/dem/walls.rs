@@ -16,8 +16,8 @@ use super::law::{LawCoefficients, tangential_force};
 use super::neighbor::CapsuleWorld;
 use super::sim::Kin;
 use super::sim::merge::{
-    Candidate, MergeScratch, adopt_springs, resolve, skipped, skipped_take_leaders_springs,
-    soft_weights,
+    Candidate, MergeScratch, Touch, adopt_springs, resolve, skipped, skipped_take_leaders_springs,
+    soft_weights, soft_weights_and_touch,
 };
 use serde::{Deserialize, Serialize};
 
@@ -162,6 +162,7 @@ pub(crate) fn wall_force(
     friction: bool,
     dt: f64,
     h: &mut Vec3,
+    cap_overlap: Option<f64>,
 ) -> (Vec3, Vec3) {
     let cpt = hit.point(cap.radius);
     let n = -hit.into_wall;
@@ -182,7 +183,7 @@ pub(crate) fn wall_force(
             &vt,
             coef.kt_half,
             coef.ct * sqm,
-            coef.mu_wall * coef.kn_half * hit.overlap,
+            coef.mu_wall * coef.kn_half * cap_overlap.unwrap_or(hit.overlap),
             dt,
         );
     }
@@ -212,6 +213,8 @@ pub(crate) struct WallScratch {
     cands: Vec<Candidate>,
     winner_of: Vec<usize>,
     weight: Vec<f64>,
+    /// Each hit's touch overlap, m ([`Touch`]): what caps its friction.
+    touch: Touch,
     /// Per group leader (indexed like `hits`): force, moment, Σ w·normal, Σ w·point, Σ w,
     /// Σ w·elastic.
     sums: Vec<(Vec3, Vec3, Vec3, Vec3, f64, f64)>,
@@ -234,7 +237,9 @@ fn lone_contact(
 ) -> WallContact {
     let friction = spring.is_some();
     let mut h = spring.as_deref().copied().unwrap_or_else(Vec3::zeros);
-    let (force, point) = wall_force(&hit, cap, kb, wall, coef, rotation, friction, dt, &mut h);
+    let (force, point) = wall_force(
+        &hit, cap, kb, wall, coef, rotation, friction, dt, &mut h, None,
+    );
     if let Some(slot) = spring {
         *slot = h;
     }
@@ -324,7 +329,7 @@ pub(crate) fn body_wall_contacts(
             }
         }
     }
-    let force_of = |slot: usize, spring: Vec3, hit: &WallHit| {
+    let force_of = |slot: usize, spring: Vec3, hit: &WallHit, cap_overlap: Option<f64>| {
         let mut h = spring;
         let (force, point) = wall_force(
             hit,
@@ -336,6 +341,7 @@ pub(crate) fn body_wall_contacts(
             friction,
             dt,
             &mut h,
+            cap_overlap,
         );
         (force, point, h)
     };
@@ -377,7 +383,11 @@ pub(crate) fn body_wall_contacts(
     if coef.merge {
         s.winner_of.resize(n, 0);
         resolve(&s.cands, &mut s.winner_of, &mut s.merge);
-        soft_weights(&s.cands, &mut s.weight);
+        if friction {
+            soft_weights_and_touch(&s.cands, &mut s.weight, &mut s.touch);
+        } else {
+            soft_weights(&s.cands, &mut s.weight);
+        }
     } else {
         s.winner_of.extend(0..n);
         s.weight.resize(n, 1.0);
@@ -411,7 +421,8 @@ pub(crate) fn body_wall_contacts(
         } else {
             Vec3::zeros()
         };
-        let (force, point, spring) = force_of(slot, spring, &hit);
+        let cap_overlap = (friction && coef.merge).then(|| s.touch.overlap[c]);
+        let (force, point, spring) = force_of(slot, spring, &hit, cap_overlap);
         if friction {
             hist[idx(slot, end)] = spring;
         }

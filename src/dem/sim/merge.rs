@@ -46,9 +46,11 @@
 //! jumps by one where a member crosses a limit; the forces do not.
 //!
 //! **Springs.** Each member keeps its own tangential spring (its own slot), advanced by its own
-//! motion and capped by its own normal force; one that has just started touching takes its
-//! group's (the leader's, or for a new leader the first member that has one), so a touch
-//! keeps its friction when the deepest member changes.
+//! motion and capped by its touch's normal force ([`Touch`]: the members' weighted overlap,
+//! not its own, so a shallow member's spring is not cut back to its sliver of the touch's
+//! friction); one that has just started touching takes its group's (the leader's, or for a
+//! new leader the first member that has one). So a touch keeps its friction when the
+//! deepest member changes.
 //!
 //! Contacts that are far apart or face different ways (an arm resting in the crotch between
 //! two arms of another body touches both arms: normals ~70° apart) stay separate.
@@ -146,7 +148,41 @@ fn membership_in(bands: &Bands, a: &Candidate, b: &Candidate) -> f64 {
 /// The soft weight of every candidate (see the module's rule), in `weight` (cleared first).
 /// Each lies in (0, 1]; a candidate with no other near it weighs exactly 1.
 pub fn soft_weights(cands: &[Candidate], weight: &mut Vec<f64>) {
+    weigh(cands, weight, None);
+}
+
+/// [`soft_weights`], and each candidate's touch overlap in `touch` (see [`Touch`]).
+pub fn soft_weights_and_touch(cands: &[Candidate], weight: &mut Vec<f64>, touch: &mut Touch) {
+    weigh(cands, weight, Some(touch));
+}
+
+/// Each candidate's **touch overlap**, m: the overlap whose normal force caps its friction.
+///
+/// A member's own overlap would cap a shallow member of a deeper touch at its own sliver of
+/// the touch's normal force, so its spring is cut back while it is shallow, and when it
+/// becomes the deepest (the bodies roll, a near-sphere's lobes take turns) the touch's friction
+/// drops to that sliver and the bodies slip. Coulomb's law belongs to the touch: every member
+/// is capped by `δ*_c = (w_c·δ_c + Σ_d m(c, d)·w_d·δ_d) / (w_c + Σ_d m(c, d)·w_d)`, the
+/// weighted mean overlap of its touch. Members of one touch (m = 1, weights summing to 1)
+/// then hold together at most `μ·kn/2·Σ w·δ`, the touch's own Coulomb limit, exactly as much
+/// as before; only how it is shared changes, and no member's spring is cut below the touch's.
+/// A lone contact (m = 0 to every other) keeps its own overlap; continuous in the geometry
+/// like the weights.
+#[derive(Default, Debug, Clone)]
+pub struct Touch {
+    /// The touch overlap of each candidate, m (indexed like the candidates).
+    pub overlap: Vec<f64>,
+    /// The memberships `m(c, d)`, row-major `n × n` (scratch).
+    memberships: Vec<f64>,
+}
+
+fn weigh(cands: &[Candidate], weight: &mut Vec<f64>, mut touch: Option<&mut Touch>) {
     weight.clear();
+    let n = cands.len();
+    if let Some(t) = touch.as_deref_mut() {
+        t.memberships.clear();
+        t.memberships.resize(n * n, 0.0);
+    }
     let bands = Bands::new();
     for (c, me) in cands.iter().enumerate() {
         let mut sum = 1.0;
@@ -156,6 +192,9 @@ pub fn soft_weights(cands: &[Candidate], weight: &mut Vec<f64>) {
             }
             let m = membership_in(&bands, me, other);
             if m > 0.0 {
+                if let Some(t) = touch.as_deref_mut() {
+                    t.memberships[c * n + d] = m;
+                }
                 // Overlaps are > 0, so the ratio is finite; it may be +∞ for a far deeper
                 // member, whose term is then its limit m / (1 − m) (or +∞ at m = 1).
                 let r = (other.overlap / me.overlap).powi(MERGE_DEPTH_EXPONENT);
@@ -167,6 +206,20 @@ pub fn soft_weights(cands: &[Candidate], weight: &mut Vec<f64>) {
             }
         }
         weight.push(1.0 / sum);
+    }
+    if let Some(t) = touch {
+        t.overlap.clear();
+        for (c, me) in cands.iter().enumerate() {
+            let (mut num, mut den) = (weight[c] * me.overlap, weight[c]);
+            for (d, other) in cands.iter().enumerate() {
+                let m = t.memberships[c * n + d];
+                if m > 0.0 {
+                    num += m * weight[d] * other.overlap;
+                    den += m * weight[d];
+                }
+            }
+            t.overlap.push(num / den);
+        }
     }
 }
 

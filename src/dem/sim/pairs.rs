@@ -14,8 +14,8 @@
 //! off, only touching pairs' slots are written, and flagged (`Sim::filled`).
 
 use super::merge::{
-    Candidate, MergeScratch, adopt_springs, resolve, skipped, skipped_take_leaders_springs,
-    soft_weights,
+    Candidate, MergeScratch, Touch, adopt_springs, resolve, skipped, skipped_take_leaders_springs,
+    soft_weights, soft_weights_and_touch,
 };
 use super::{Kin, Sim};
 use crate::dem::Vec3;
@@ -73,6 +73,8 @@ pub(crate) struct GroupScratch {
     winner_of: Vec<usize>,
     /// Each candidate's soft weight ([`soft_weights`]).
     weight: Vec<f64>,
+    /// Each candidate's touch overlap, m ([`Touch`]): what caps its friction.
+    touch: Touch,
     /// Per group leader (indexed like `cands`): Σ w·normal, Σ w·point, Σ w, Σ w·elastic, and
     /// the leader's overlap / dp.
     sums: Vec<(Vec3, Vec3, f64, f64, f64)>,
@@ -411,6 +413,7 @@ pub(crate) fn eval_pairs<const FRIC: bool, const ROT: bool, const ONE: bool>(
                         dt,
                         h,
                         &mut oc[g0],
+                        None,
                     );
                     on(PhysicalContact {
                         pair: g0,
@@ -545,8 +548,18 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let mut h = if FRIC { hc[mw] } else { Vec3::zeros() };
         let geometry = s.geometry[0];
-        let (ratio, elastic) =
-            pair_force::<FRIC, ROT>(&geometry, ci, cj, ki, kj, coef, dt, &mut h, &mut oc[mw]);
+        let (ratio, elastic) = pair_force::<FRIC, ROT>(
+            &geometry,
+            ci,
+            cj,
+            ki,
+            kj,
+            coef,
+            dt,
+            &mut h,
+            &mut oc[mw],
+            None,
+        );
         if FRIC {
             hc[mw] = h;
         }
@@ -568,7 +581,11 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
     if coef.merge {
         s.winner_of.resize(n, 0);
         resolve(&s.cands, &mut s.winner_of, &mut s.merge);
-        soft_weights(&s.cands, &mut s.weight);
+        if FRIC {
+            soft_weights_and_touch(&s.cands, &mut s.weight, &mut s.touch);
+        } else {
+            soft_weights(&s.cands, &mut s.weight);
+        }
     } else {
         s.winner_of.extend(0..n);
         s.weight.resize(n, 1.0);
@@ -595,7 +612,13 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         let mut h = if FRIC { hc[m] } else { Vec3::zeros() };
         let mut o = PairOut::default();
         let g = &s.geometry[c];
-        let (ratio, elastic) = pair_force::<FRIC, ROT>(g, ci, cj, ki, kj, coef, dt, &mut h, &mut o);
+        let cap_overlap = if FRIC && coef.merge {
+            Some(s.touch.overlap[c])
+        } else {
+            None
+        };
+        let (ratio, elastic) =
+            pair_force::<FRIC, ROT>(g, ci, cj, ki, kj, coef, dt, &mut h, &mut o, cap_overlap);
         if FRIC {
             hc[m] = h;
         }
@@ -754,6 +777,7 @@ pub(crate) fn pair_force<const FRIC: bool, const ROT: bool>(
     dt: f64,
     h: &mut Vec3,
     o: &mut PairOut,
+    cap_overlap: Option<f64>,
 ) -> (f64, f64) {
     let reach = ci.radius + cj.radius;
     let delta = reach - c.distance;
@@ -772,7 +796,7 @@ pub(crate) fn pair_force<const FRIC: bool, const ROT: bool>(
     let mut elastic = 0.5 * coef.kn_half * delta * delta;
     if FRIC {
         let vt = vrel - n * vn;
-        let cap = coef.mu * coef.kn_half * delta;
+        let cap = coef.mu * coef.kn_half * cap_overlap.unwrap_or(delta);
         f += tangential_force(h, &n, &vt, coef.kt_half, coef.ct * sqm, cap, dt);
         elastic += 0.5 * coef.kt_half * h.norm_squared();
     }
@@ -819,6 +843,105 @@ mod tests {
             x,
             ..Default::default()
         }
+    }
+
+    /// A touch holds its friction when the capsule pair carrying it changes (issue 16 §4):
+    /// a body of two spheres of radius r, 0.3 r apart (one touch: same place, normals 1.7°
+    /// apart), rests on a sphere of 10 r; a tangential load of 0.9 of the touch's Coulomb
+    /// limit is built up while sphere A is the deeper (overlaps 1 and 0.8 of δ0), then held
+    /// still while the two swap depth. The touch must keep its tangential force (within 1 %:
+    /// the weighted normal force, and so the limit, moves by < 0.5 % through the swap).
+    /// Capped by its own overlap, B's spring was cut to 0.8 of the limit while it was shallow
+    /// (weight 0.5 %), and once it carried the touch the force fell to 0.85 of what it was
+    /// (the rule before 2026-12-25, session 17; this test fails on it): the bodies slip at
+    /// every hand-over.
+    #[test]
+    fn a_touch_keeps_its_friction_when_its_members_swap_depth() {
+        let (r, big) = (0.002, 0.02);
+        let law = crate::dem::ContactLaw {
+            kn_n_per_m: 2e5,
+            kt_n_per_m: 1e5,
+            eta_n: 0.3,
+            eta_t: 0.3,
+            mu: 0.5,
+            mu_wall: 0.5,
+        };
+        let coef = LawCoefficients::new(&law);
+        let delta0 = 1e-3 * r;
+        let ci = Vec3::zeros();
+        // Centre of sphere `k` (x offset) at overlap `d` with the big sphere.
+        let at = |x: f64, d: f64| {
+            let dist = big + r - d;
+            Vec3::new(x, 0.0, (dist * dist - x * x).sqrt())
+        };
+        let (xa, xb) = (-0.15 * r, 0.15 * r);
+        let caps_at = |da: f64, db: f64| {
+            let (c0, h0) = capsule(ci, ci, big, 0);
+            let (pa, pb) = (at(xa, da), at(xb, db));
+            let (c1, h1) = capsule(pa, pa, r, 1);
+            let (c2, h2) = capsule(pb, pb, r, 1);
+            (vec![c0, c1, c2], vec![h0, h1, h2], (pa + pb) / 2.0)
+        };
+        let pc = [(0u32, 1u32), (0u32, 2u32)];
+        let dt = 1e-6;
+        let mut springs = [Vec3::zeros(); 2];
+        let mut scratch = GroupScratch::default();
+        let ki = Kin { m: 1e3, ..kin(ci) };
+        // The touch's tangential force (its size, off the group's normal) after one step at overlaps (da, db), velocity v.
+        let mut step = |da: f64, db: f64, vx: f64| {
+            let (caps, half, xj) = caps_at(da, db);
+            let kj = Kin {
+                v: Vec3::new(vx, 0.0, 0.0),
+                m: 1e-3,
+                ..kin(xj)
+            };
+            let mut oc = [PairOut::default(); 2];
+            let mut fx = 0.0;
+            eval_group::<true, false>(
+                0,
+                &pc,
+                &mut oc,
+                &mut springs,
+                &mut [],
+                &mut [],
+                &caps,
+                &half,
+                &ki,
+                &kj,
+                &coef,
+                dt,
+                &mut scratch,
+                &mut |c: PhysicalContact| {
+                    let n = c.geometry.normal;
+                    fx += (c.force - n * n.dot(&c.force)).norm();
+                },
+            );
+            fx
+        };
+        // Load: the spring of 0.9 of the limit, built slowly (the dashpot's share < 1e-4).
+        let limit = law.mu * coef.kn_half * delta0;
+        let steps = 2_000;
+        let vx = -0.9 * limit / coef.kt_half / (steps as f64 * dt);
+        for _ in 0..steps {
+            step(delta0, 0.8 * delta0, vx);
+        }
+        let before = step(delta0, 0.8 * delta0, 0.0);
+        assert!(
+            (before / limit - 0.9).abs() < 0.01,
+            "loaded to {} of the limit",
+            before / limit
+        );
+        // Swap the depths, held still.
+        let n = 200;
+        let mut after = before;
+        for k in 0..=n {
+            let u = k as f64 / n as f64;
+            after = step((1.0 - 0.2 * u) * delta0, (0.8 + 0.2 * u) * delta0, 0.0);
+        }
+        assert!(
+            (after / before - 1.0).abs() < 0.01,
+            "the touch's friction went from {before} N to {after} N through the swap"
+        );
     }
 
     /// A pair found apart may be skipped until its bodies have travelled its gap: the gap
