@@ -547,19 +547,9 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         let (i, j) = pc[mw];
         let (ci, cj) = (&caps[i as usize], &caps[j as usize]);
         let mut h = if FRIC { hc[mw] } else { Vec3::zeros() };
-        let geometry = s.geometry[0];
-        let (ratio, elastic) = pair_force::<FRIC, ROT>(
-            &geometry,
-            ci,
-            cj,
-            ki,
-            kj,
-            coef,
-            dt,
-            &mut h,
-            &mut oc[mw],
-            None,
-        );
+        let g = s.geometry[0];
+        let (ratio, elastic) =
+            pair_force::<FRIC, ROT>(&g, ci, cj, ki, kj, coef, dt, &mut h, &mut oc[mw], None);
         if FRIC {
             hc[mw] = h;
         }
@@ -568,7 +558,7 @@ fn eval_group<const FRIC: bool, const ROT: bool>(
         }
         on(PhysicalContact {
             pair: first + mw,
-            geometry,
+            geometry: g,
             ratio,
             elastic,
             force: oc[mw].f,
