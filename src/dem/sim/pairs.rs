@@ -836,15 +836,15 @@ mod tests {
     }
 
     /// A touch holds its friction when the capsule pair carrying it changes (issue 16 §4):
-    /// a body of two spheres of radius r, 0.3 r apart (one touch: same place, normals 1.7°
+    /// a body of two spheres of radius r, 0.3 r apart (one touch: same place, normals 1.6°
     /// apart), rests on a sphere of 10 r; a tangential load of 0.9 of the touch's Coulomb
     /// limit is built up while sphere A is the deeper (overlaps 1 and 0.8 of δ0), then held
-    /// still while the two swap depth. The touch must keep its tangential force (within 1 %:
-    /// the weighted normal force, and so the limit, moves by < 0.5 % through the swap).
-    /// Capped by its own overlap, B's spring was cut to 0.8 of the limit while it was shallow
-    /// (weight 0.5 %), and once it carried the touch the force fell to 0.85 of what it was
-    /// (the rule before 2026-12-25, session 17; this test fails on it): the bodies slip at
-    /// every hand-over.
+    /// still while the two swap depth: B is pressed in to A's depth, then A drawn back to 0.8.
+    /// The deepest overlap stays δ0, so the touch's limit stays ≥ 0.999 of the start's, and the
+    /// touch must keep its tangential force within 1 %. Capped by its own overlap, B's spring
+    /// was cut to 0.8 of the limit while it was shallow (weight 0.5 %), and once it carried the
+    /// touch the force fell to 0.85 of what it was (the rule before 2026-12-25, session 17;
+    /// this test fails on it): the bodies slip at every hand-over.
     #[test]
     fn a_touch_keeps_its_friction_when_its_members_swap_depth() {
         let (r, big) = (0.002, 0.02);
@@ -859,7 +859,7 @@ mod tests {
         let coef = LawCoefficients::new(&law);
         let delta0 = 1e-3 * r;
         let ci = Vec3::zeros();
-        // Centre of sphere `k` (x offset) at overlap `d` with the big sphere.
+        // The centre of a sphere at offset `x` and overlap `d` with the big sphere.
         let at = |x: f64, d: f64| {
             let dist = big + r - d;
             Vec3::new(x, 0.0, (dist * dist - x * x).sqrt())
@@ -877,7 +877,8 @@ mod tests {
         let mut springs = [Vec3::zeros(); 2];
         let mut scratch = GroupScratch::default();
         let ki = Kin { m: 1e3, ..kin(ci) };
-        // The touch's tangential force (its size, off the group's normal) after one step at overlaps (da, db), velocity v.
+        // The touch's tangential force (its size, off the group's normal) after one step at
+        // overlaps (da, db) and velocity vx.
         let mut step = |da: f64, db: f64, vx: f64| {
             let (caps, half, xj) = caps_at(da, db);
             let kj = Kin {
@@ -921,12 +922,16 @@ mod tests {
             "loaded to {} of the limit",
             before / limit
         );
-        // Swap the depths, held still.
+        // Swap the depths, held still: B in to A's depth, then A back.
         let n = 200;
         let mut after = before;
         for k in 0..=n {
             let u = k as f64 / n as f64;
-            after = step((1.0 - 0.2 * u) * delta0, (0.8 + 0.2 * u) * delta0, 0.0);
+            after = step(delta0, (0.8 + 0.2 * u) * delta0, 0.0);
+        }
+        for k in 0..=n {
+            let u = k as f64 / n as f64;
+            after = step((1.0 - 0.2 * u) * delta0, delta0, 0.0);
         }
         assert!(
             (after / before - 1.0).abs() < 0.01,
