@@ -842,9 +842,10 @@ mod tests {
     /// still while the two swap depth: B is pressed in to A's depth, then A drawn back to 0.8.
     /// The deepest overlap stays δ0, so the touch's limit stays ≥ 0.999 of the start's, and the
     /// touch must keep its tangential force within 1 %. Capped by its own overlap, B's spring
-    /// was cut to 0.8 of the limit while it was shallow (weight 0.5 %), and once it carried the
-    /// touch the force fell to 0.85 of what it was (the rule before 2026-12-25, session 17;
-    /// this test fails on it): the bodies slip at every hand-over.
+    /// was cut while it was shallow (weight 0.5 %) to 0.8 of the limit less the loading's
+    /// dashpot (4 % of the limit: 0.76), and once it carried the touch the force fell to 0.85
+    /// of what it was (the rule before 2026-12-25, session 17; this test fails on it): the
+    /// bodies slip at every hand-over.
     #[test]
     fn a_touch_keeps_its_friction_when_its_members_swap_depth() {
         let (r, big) = (0.002, 0.02);
@@ -909,7 +910,8 @@ mod tests {
             );
             fx
         };
-        // Load: the spring of 0.9 of the limit, built slowly (the dashpot's share < 1e-4).
+        // Load: the spring of 0.9 of the limit (the dashpot adds 4 % of the limit while it
+        // slides; `before` and `after` are read at rest, the springs alone).
         let limit = law.mu * coef.kn_half * delta0;
         let steps = 2_000;
         let vx = -0.9 * limit / coef.kt_half / (steps as f64 * dt);
