@@ -3,7 +3,7 @@
 //! stored exactly — f64 bit patterns — and the trajectory does not depend on when the
 //! neighbour list is rebuilt or on the thread count).
 //!
-//! Format: the magic line `AGGFAB-DEM-CHECKPOINT v6\n`, then a postcard (serde) encoding of
+//! Format: the magic line `AGGFAB-DEM-CHECKPOINT v7\n`, then a postcard (serde) encoding of
 //! [`Checkpoint`]. Postcard does not describe its fields, so any change to a serialized type
 //! (a new profile key, say) must bump the version: an old file then gets "written by an older
 //! aggfab" instead of "damaged". `tests/fixtures/dem/pour-3.ckpt` pins the layout: its test
@@ -17,10 +17,10 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The current format's first line.
-pub const MAGIC: &[u8] = b"AGGFAB-DEM-CHECKPOINT v6\n";
+pub const MAGIC: &[u8] = b"AGGFAB-DEM-CHECKPOINT v7\n";
 
 /// Older formats, with what each predates.
-const OLDER: [(&[u8], &str); 5] = [
+const OLDER: [(&[u8], &str); 6] = [
     (
         b"AGGFAB-DEM-CHECKPOINT v1\n",
         "v1: before the piston's overlap guard",
@@ -40,6 +40,10 @@ const OLDER: [(&[u8], &str); 5] = [
     (
         b"AGGFAB-DEM-CHECKPOINT v5\n",
         "v5: before the per-phase run figures",
+    ),
+    (
+        b"AGGFAB-DEM-CHECKPOINT v6\n",
+        "v6: before the staged release's bed top (a landing must be on the bed)",
     ),
 ];
 
@@ -79,7 +83,7 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
     let Some(body) = bytes.strip_prefix(MAGIC) else {
         return Err(Error::input(
             path.display().to_string(),
-            "is not an aggfab DEM checkpoint (v6)",
+            "is not an aggfab DEM checkpoint (v7)",
             "give a file written by `aggfab pack --checkpoint FILE`",
         ));
     };

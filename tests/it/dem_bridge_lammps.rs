@@ -639,3 +639,139 @@ fn a_pour_of_one_batch_defines_the_lift_count_it_prints() {
     assert!(def < used, "defined at {def}, used at {used}");
     assert!(!script.contains("batches/batch_"), "one batch only");
 }
+
+/// The slender study star (L/dp 11, dp 5 mm).
+fn slender_star() -> geometry::Shape {
+    let req = ShapeRequest {
+        ar: Some(11.0),
+        dp_mm: Some(5.0),
+        ..Default::default()
+    };
+    geometry::resolve(ShapeKind::Star, &req, None, Resolution::Standard).unwrap()
+}
+
+/// The staged-release bed (`staged-narrow.toml`, 12 slender stars) at `standard`, and the
+/// times aggfab's own run releases its lattice layers at (s, in order).
+fn staged_scene() -> (
+    ValidateRequest,
+    aggfab::dem_bridge::validate::PreparedScene,
+    Vec<f64>,
+) {
+    use aggfab::dem::scene::{BodySpec, Phase, RunOptions, SceneRun, in_pool};
+    let req = ValidateRequest {
+        scene: SceneKind::Compress,
+        fidelity: Fidelity::Standard,
+        ..request(slender_star(), 12, "staged-narrow.toml", 1)
+    };
+    let p = prepare(&req).unwrap();
+    let (cfg, spec) = (p.cfg.clone(), BodySpec::single(p.template.clone(), p.count));
+    let release_s = in_pool(Some(1), move |_| {
+        let mut run = SceneRun::new(&cfg, &spec, 1, Fidelity::Standard).unwrap();
+        let mut opts = RunOptions::default();
+        while matches!(run.state.phase, Phase::Insert) {
+            run.run(&mut opts, Some(2000)).unwrap();
+        }
+        run.state.release.release_s.clone()
+    })
+    .unwrap();
+    (req, p, release_s)
+}
+
+/// Issue 16 §3: a compression lattice too tall to drop whole (the 11,000-star study bed, or
+/// here 12 slender stars in a 200 mm cylinder) was refused by `--lammps-deck`, since aggfab
+/// releases it layer by layer as the bed lands (dem::scene::release) and a deck fixed every
+/// insertion in advance. The deck now holds back the layers aggfab holds back at t = 0 (the
+/// data file has aggfab's bodies at t = 0, lowered where aggfab lowers them: the planner's unit
+/// test), one data file per held layer, and a script that releases each by aggfab's rule.
+#[test]
+fn a_staged_compression_deck_holds_back_the_layers_aggfab_holds_back() {
+    let (req, p, release_s) = staged_scene();
+    let deck = deck_of(&p, Fidelity::Standard, SpheresPerCapsule::Auto, req.seed).unwrap();
+    let lammps::plan::Protocol::Compress {
+        release: Some(r), ..
+    } = &deck.plan.protocol
+    else {
+        panic!("not a staged compression: {:?}", deck.plan.protocol)
+    };
+    let at_start = release_s.iter().filter(|&&t| t == 0.0).count();
+    assert!(at_start >= 1 && at_start < 12, "{release_s:?}");
+    assert_eq!(deck.plan.batches.len(), 1);
+    assert_eq!(deck.plan.batches[0].count, at_start, "one star per layer");
+    assert_eq!(r.layers.len(), release_s.len() - at_start);
+    assert_eq!(release_s.len(), 12, "aggfab released every layer");
+    let dir = temp_dir("staged-deck");
+    write_deck(&dir, &deck, &[]).unwrap();
+    let script = std::fs::read_to_string(dir.join("in.aggfab")).unwrap();
+    for k in 1..=r.layers.len() {
+        let f = format!("batches/batch_{k:04}.data");
+        assert!(dir.join(&f).is_file(), "{f}");
+        assert_eq!(
+            script
+                .matches(&format!("read_data       {f} add append shift"))
+                .count(),
+            1,
+            "{f}"
+        );
+    }
+    // The box starts at the bodies present, not at the 0.9 m lattice.
+    assert!(deck.box_m[2][1] < 0.5 * r.lattice_top_m, "{:?}", deck.box_m);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The staged deck under `mpirun -np 2`: every held layer is released (the script prints each
+/// release), in order, at times close to aggfab's own run of the scene, and the bed comes back
+/// whole, in the cylinder and settled. The engines differ (glued spheres against capsules), so
+/// the release times are compared with a tolerance: each layer waits for the one below to
+/// land, and a landing is the contact law's, which both run.
+#[test]
+fn a_staged_compression_deck_releases_its_layers_under_mpi_as_aggfab_does() {
+    if !on_path("lmp") || !on_path("mpirun") {
+        println!("skipped: lmp or mpirun is not on PATH (LAMMPS is not installed)");
+        return;
+    }
+    let (req, p, release_s) = staged_scene();
+    let deck = deck_of(&p, Fidelity::Standard, SpheresPerCapsule::Auto, req.seed).unwrap();
+    let dir = temp_dir("staged-mpi");
+    write_deck(&dir, &deck, &[]).unwrap();
+    let lmp_s = run_lammps_np2(&dir);
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap();
+    let lammps_s: Vec<f64> = log
+        .lines()
+        .filter(|l| l.starts_with("aggfab-release layer"))
+        .map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w[6].parse().unwrap()
+        })
+        .collect();
+    let held: Vec<f64> = release_s.iter().copied().filter(|&t| t > 0.0).collect();
+    println!("staged release, 12 stars: aggfab {held:?}, LAMMPS {lammps_s:?} ({lmp_s:.1} s)");
+    assert_eq!(lammps_s.len(), held.len(), "every held layer released once");
+    assert!(lammps_s.windows(2).all(|w| w[0] <= w[1]), "{lammps_s:?}");
+    // Measured (2026-12-25): the first the same to 1e-14 (a star's free fall onto the floor,
+    // read on the same 20-step check grid), the others within 2.8 % (0.4569 s against
+    // 0.4697 s for the fifth: landings on the bed, glued spheres against capsules).
+    let check_s = 20.0 * deck.plan.dt_s;
+    assert!((lammps_s[0] - held[0]).abs() <= check_s, "{lammps_s:?}");
+    for (k, (a, l)) in held.iter().zip(&lammps_s).enumerate() {
+        assert!(
+            (l - a).abs() <= 0.1 * a,
+            "layer {k} of the held ones: aggfab {a:.4} s, LAMMPS {l:.4} s"
+        );
+    }
+    let im = import(&dir).unwrap();
+    assert_eq!(im.report.bodies, 12);
+    assert!(im.report.settled, "{:?}", im.report);
+    let rc = im.packing.container.radius_m;
+    for (i, b) in im.packing.bodies.iter().enumerate() {
+        for c in &b.capsules {
+            for x in [c.a_m, c.b_m] {
+                assert!(x.z > -0.1 * c.radius_m, "body {i} below the floor: {x:?}");
+                assert!(
+                    (x.x * x.x + x.y * x.y).sqrt() < rc,
+                    "body {i} outside: {x:?}"
+                );
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

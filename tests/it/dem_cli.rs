@@ -89,7 +89,8 @@ fn bad_flags_fail_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let junk = dir.path().join("junk.ckpt");
     for (head, says) in [
-        (&b"AGGFAB-DEM-CHECKPOINT v6\n"[..], "damaged or truncated"),
+        (&b"AGGFAB-DEM-CHECKPOINT v7\n"[..], "damaged or truncated"),
+        (&b"AGGFAB-DEM-CHECKPOINT v6\n"[..], "older aggfab (v6"),
         (&b"AGGFAB-DEM-CHECKPOINT v5\n"[..], "older aggfab (v5"),
         (&b"AGGFAB-DEM-CHECKPOINT v4\n"[..], "older aggfab (v4"),
         (&b"AGGFAB-DEM-CHECKPOINT v3\n"[..], "older aggfab (v3"),

@@ -36,6 +36,9 @@ pub struct ReleaseState {
     pub release_s: Vec<f64>,
     /// How far the last released layer was lowered below its lattice height, m.
     pub last_lowered_m: f64,
+    /// The bed's top at the last check, m (0: the floor). It only rises (see
+    /// [`SceneRun::release_lattice_layers`]).
+    pub bed_top_m: f64,
 }
 
 impl ReleaseState {
@@ -103,13 +106,17 @@ pub fn is_staged(plan: &ReleasePlan, fill: &LatticeFill) -> bool {
     fill.top_m - 2.0 * fill.reach_m > plan.drop_height_m
 }
 
-/// The highest point of body `i`'s capsules, m.
-fn body_top_m(run: &SceneRun, i: usize) -> f64 {
+/// The lowest and highest points of body `i`'s capsules, m.
+fn body_bottom_top_m(run: &SceneRun, i: usize) -> (f64, f64) {
     run.sim
         .body_capsules(i)
         .iter()
-        .map(|c| c.a.z.max(c.b.z) + c.radius)
-        .fold(f64::NEG_INFINITY, f64::max)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+            (
+                lo.min(c.a.z.min(c.b.z) - c.radius),
+                hi.max(c.a.z.max(c.b.z) + c.radius),
+            )
+        })
 }
 
 impl SceneRun {
@@ -127,20 +134,32 @@ impl SceneRun {
         let plan = plan(&self.cfg, &self.spec, fill);
         // The bed's top (the floor while nothing has landed) and the top of everything present.
         // A body has landed once its vertical speed is no longer that of free fall from its
-        // release (a frictionless wall leaves it unchanged) and it moves slower than half its
-        // free-fall speed (a grazing touch in flight does not slow it that much).
+        // release (a frictionless wall leaves it unchanged), it moves slower than half its
+        // free-fall speed (a grazing touch in flight does not slow it that much), and it is
+        // on the bed: its lowest point within a lattice gap of the bed's top at the last
+        // check. Without that last part, two neighbours of the lattice that collided in flight
+        // (its random speeds bring them together within milliseconds) read as landed where
+        // they were: the 11,000-star study lattice read a 6.4 m bed at t = 0.025 s and let
+        // its upper half go from 13 m, well past the drop height (2026-12-25, docs/dem.md).
+        // The bed grows by whole bodies from the floor, one check at a time; a check is 20
+        // steps, in which no bed grows by a body's height.
         let g = Vec3::new(0.0, 0.0, -self.cfg.time.gravity_m_per_s2);
-        let (mut bed_top, mut all_top) = (0.0f64, f64::NEG_INFINITY);
+        let bed_before = self.state.release.bed_top_m;
+        let (mut bed_top, mut all_top) = (bed_before, f64::NEG_INFINITY);
         for i in 0..self.sim.n_bodies() {
-            let top = body_top_m(self, i);
+            let (bottom, top) = body_bottom_top_m(self, i);
             all_top = all_top.max(top);
             let since = t - self.state.release.release_s[i / fill.layer_len];
             let ballistic = fill.draws[i].velocity_m_per_s + g * since;
             let v = self.sim.velocity(i);
-            if (v.z - ballistic.z).abs() > LANDED_DV_M_PER_S && v.norm() < 0.5 * ballistic.norm() {
+            if (v.z - ballistic.z).abs() > LANDED_DV_M_PER_S
+                && v.norm() < 0.5 * ballistic.norm()
+                && bottom <= bed_before + fill.gap_m
+            {
                 bed_top = bed_top.max(top);
             }
         }
+        self.state.release.bed_top_m = bed_top;
         // With a drop height of several spacings, layers go as a block once half the band
         // below the drop height is free: each layer released alone starts from rest and must
         // fall one spacing before the next fits, while a block of B layers falls its own height

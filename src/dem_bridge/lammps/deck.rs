@@ -29,7 +29,7 @@
 //! with its elastic part.
 
 use super::glued::{GluedTemplate, MassFit};
-use super::plan::{ScenePlan, plan_scene};
+use super::plan::{Protocol, ScenePlan, plan_scene};
 use crate::dem::scene::BodySpec;
 use crate::dem::{BodyTemplate, ContactLaw, Fidelity, SceneConfig, Vec3};
 use crate::dem_bridge::sintered::SinteredShape;
@@ -301,8 +301,16 @@ pub fn build_deck(cfg: &SceneConfig, spec: &BodySpec, req: &DeckRequest) -> Resu
     let comm_cutoff = 2.0 * extent + 2.0 * r_max + skin;
     let rc = plan.container_radius_m;
     let margin = 2.0 * r_max + skin;
-    let z_top_plan = plan
-        .bodies
+    // A staged lattice's held layers are not in the box at the start: the script widens it
+    // to each as it releases it (a box as tall as the whole lattice, metres for slender
+    // bodies, would hold millions of empty neighbour bins).
+    let present = match &plan.protocol {
+        Protocol::Compress {
+            release: Some(_), ..
+        } => plan.batches[0].count,
+        _ => plan.bodies.len(),
+    };
+    let z_top_plan = plan.bodies[..present]
         .iter()
         .map(|b| b.position_m.z)
         .fold(0.0, f64::max)
@@ -488,6 +496,25 @@ pub fn write_deck(dir: &Path, deck: &Deck, inputs: &[&Path]) -> Result<Vec<PathB
         );
         crate::output::write_bytes_atomic(&p, inputs, text.as_bytes())?;
         out.push(p);
+    }
+    if let Protocol::Compress {
+        release: Some(r), ..
+    } = &plan.protocol
+    {
+        for (k, l) in r.layers.iter().enumerate() {
+            let p = dir.join(batch_file(k + 1));
+            let text = data_file(
+                deck,
+                l.first,
+                l.count,
+                &format!(
+                    "lattice layer held back ({} bodies at their sites; the script lowers them)",
+                    l.count
+                ),
+            );
+            crate::output::write_bytes_atomic(&p, inputs, text.as_bytes())?;
+            out.push(p);
+        }
     }
     let p = dir.join(INPUT_FILE);
     crate::output::write_bytes_atomic(&p, inputs, super::script::input_script(deck).as_bytes())?;

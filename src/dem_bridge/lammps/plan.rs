@@ -22,7 +22,9 @@ use serde::{Deserialize, Serialize};
 /// One body as it enters the scene.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Insertion {
-    /// The step before which it is added (its state is at `time_s`).
+    /// The step before which it is added (its state is at `time_s`). A layer of a staged
+    /// compression held back ([`StagedRelease`]) has step and time 0 and its lattice site: the
+    /// script decides when and how low it goes.
     pub step: u64,
     pub time_s: f64,
     pub template: u32,
@@ -45,7 +47,7 @@ pub struct Batch {
 }
 
 /// What happens after the insertions.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum Protocol {
     /// Settle for at least `settle_min_steps` after the last batch, then until the kinetic
@@ -55,9 +57,11 @@ pub enum Protocol {
         settle_max_steps: u64,
         settle_ke_per_body_j: f64,
     },
-    /// Settle `settle_steps` from the start; put the piston `piston_gap_m` above the top of the
-    /// bed and move it down at `piston_speed_m_per_s` until the packing pushes on it with
-    /// `target_force_n` (at most `approach_max_steps`); hold it `hold_steps`.
+    /// Settle `settle_steps` from the start (with a staged `release`, the script counts the
+    /// settle from the last layer's release instead: [`StagedRelease`]); put the piston
+    /// `piston_gap_m` above the top of the bed and move it down at `piston_speed_m_per_s` until
+    /// the packing pushes on it with `target_force_n` (at most `approach_max_steps`); hold it
+    /// `hold_steps`.
     Compress {
         settle_steps: u64,
         piston_gap_m: f64,
@@ -65,7 +69,50 @@ pub enum Protocol {
         target_force_n: f64,
         approach_max_steps: u64,
         hold_steps: u64,
+        /// The lattice's layers held back (None: released whole at t = 0, SPEC's protocol).
+        #[serde(default)]
+        release: Option<StagedRelease>,
     },
+}
+
+/// A compression lattice too tall to drop whole, released layer by layer as aggfab does
+/// ([`crate::dem::scene::release`]). The plan cannot know when the bed lets a layer go, so it
+/// carries the rule and the deck's script applies it at run time: every `check_steps` steps,
+/// the next layer goes once its sites' lowest point, lowered to at most `drop_height_m` above
+/// the bed's top (the highest body that has landed on the bed), clears everything present by
+/// half the lattice gap; with `block_release`, a check releases nothing until half the band
+/// below the drop height is free. The settle then lasts `settle_time_factor·sqrt(2(lattice_top_m −
+/// lowered)/g)` from the last release, `lowered` being how far the last layer was lowered.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StagedRelease {
+    /// The layers after the first batch, in release order.
+    pub layers: Vec<HeldLayer>,
+    /// Largest fall of a layer's lowest point onto the bed's top, m.
+    pub drop_height_m: f64,
+    /// Free gap between neighbouring sites' reach spheres, m.
+    pub gap_m: f64,
+    /// Farthest a body reaches from its centre of mass, m.
+    pub reach_m: f64,
+    pub block_release: bool,
+    pub check_steps: u64,
+    /// Speed change, m/s, that tells a landed body from one in free fall.
+    pub landed_dv_m_per_s: f64,
+    pub settle_time_factor: f64,
+    /// Highest point any body can reach from its lattice site, m.
+    pub lattice_top_m: f64,
+    /// Longest a layer may wait before the script stops with a message (a bed that never
+    /// lets it go would otherwise end the run with the layer missing), steps.
+    pub wait_max_steps: u64,
+}
+
+/// One layer held back: bodies `first .. first + count` of [`ScenePlan::bodies`] (at their
+/// lattice sites there; the script lowers them when it releases them).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeldLayer {
+    pub first: usize,
+    pub count: usize,
+    /// Lowest point its bodies can reach from their sites, m.
+    pub site_bottom_m: f64,
 }
 
 /// A scene's schedule.
@@ -210,37 +257,78 @@ pub fn plan_scene(
             let len = spec.length_max_m() * (1.0 + cfg.particles.polydispersity);
             let fill = lattice_fill(cfg, spec, seed, rc)?;
             let release = scene::release::plan(cfg, spec, &fill);
-            if scene::release::is_staged(&release, &fill) {
-                // aggfab releases such a lattice layer by layer as the bed below lands
-                // (dem::scene::release); a deck fixes every insertion in advance and would drop
-                // the whole lattice, whose impacts overlap past any physical meaning.
-                return Err(Error::input(
-                    "--lammps-deck",
-                    format!(
-                        "this compression's lattice is {:.2} m tall: its top layers would hit the bed at {:.1} m/s, and aggfab releases it in stages (each layer at most {:.0} mm above the landed bed), which a LAMMPS deck cannot replay",
-                        fill.top_m,
-                        release.lattice_impact_m_per_s,
-                        release.drop_height_m * 1e3
-                    ),
-                    "write the deck for fewer bodies or a wider cylinder (a lattice lower than the drop height), or run the scene in aggfab",
-                ));
-            }
             let top = fill.top_m;
+            let staged = scene::release::is_staged(&release, &fill);
+            let layer_len = fill.layer_len.max(1);
+            let n_layers = fill.draws.len().div_ceil(layer_len);
+            let site_bottom_m = |k: usize| fill.draws[k * layer_len].position_m.z - fill.reach_m;
+            // aggfab's check at t = 0 (dem::scene::release): nothing has landed (the bed's top is
+            // the floor), nothing is present, so layers go in order while each, lowered to at
+            // most the drop height, clears the last by half the gap. Unstaged, that is all.
+            let mut lowered_m = vec![0.0; n_layers];
+            let mut at_start = n_layers;
+            if staged {
+                let mut all_top = f64::NEG_INFINITY;
+                at_start = 0;
+                while at_start < n_layers {
+                    let site = site_bottom_m(at_start);
+                    let bottom = site.min(release.drop_height_m);
+                    if all_top + 0.5 * fill.gap_m > bottom {
+                        break;
+                    }
+                    lowered_m[at_start] = site - bottom;
+                    all_top = all_top.max(bottom + 2.0 * fill.reach_m);
+                    at_start += 1;
+                }
+            }
+            let staged_release = staged.then(|| StagedRelease {
+                layers: (at_start..n_layers)
+                    .map(|k| HeldLayer {
+                        first: k * layer_len,
+                        count: layer_len.min(fill.draws.len() - k * layer_len),
+                        site_bottom_m: site_bottom_m(k),
+                    })
+                    .collect(),
+                drop_height_m: release.drop_height_m,
+                gap_m: fill.gap_m,
+                reach_m: fill.reach_m,
+                block_release: release.drop_height_m >= 2.0 * fill.spacing_m,
+                check_steps: scene::release::RELEASE_CHECK_STEPS,
+                landed_dv_m_per_s: scene::release::LANDED_DV_M_PER_S,
+                settle_time_factor: c.settle_time_factor,
+                lattice_top_m: top,
+                // Ten falls from the lattice's top: far longer than a layer waits for the one
+                // below to fall a spacing and land.
+                // (a whole number of checks: the script runs in chunks of one check)
+                wait_max_steps: ((10.0 * (2.0 * top / g.max(1e-9)).sqrt() / dt).ceil() as u64)
+                    .div_ceil(scene::release::RELEASE_CHECK_STEPS)
+                    * scene::release::RELEASE_CHECK_STEPS,
+            });
+            let at_start_bodies = (at_start * layer_len).min(fill.draws.len());
             let bodies: Vec<Insertion> = fill
                 .draws
                 .into_iter()
-                .map(|d| Insertion {
+                .enumerate()
+                .map(|(i, d)| Insertion {
                     step: 0,
                     time_s: 0.0,
                     template: d.template as u32,
                     scale: d.scale,
-                    position_m: d.position_m,
+                    position_m: d.position_m
+                        - Vec3::new(
+                            0.0,
+                            0.0,
+                            lowered_m.get(i / layer_len).copied().unwrap_or(0.0),
+                        ),
                     orientation: orientation_of(spec, d.template, d.orientation),
                     velocity_m_per_s: d.velocity_m_per_s,
                 })
                 .collect();
             let gg = g.max(1e-9);
-            let settle_until = c.settle_time_factor * (2.0 * top / gg).sqrt();
+            // From t = 0 when the whole lattice went then (as aggfab: the top less how far the
+            // last layer was lowered); a staged script counts it from its last release.
+            let lowered_last = at_start.checked_sub(1).map_or(0.0, |k| lowered_m[k]);
+            let settle_until = c.settle_time_factor * (2.0 * (top - lowered_last) / gg).sqrt();
             let (s_settle, _) = step_when(0, 0.0, dt, |t| t >= settle_until);
             // The piston starts half a diameter above a bed at most `top` high: it needs at most
             // that far to reach the floor.
@@ -256,7 +344,7 @@ pub fn plan_scene(
                     step: 0,
                     time_s: 0.0,
                     first: 0,
-                    count: bodies.len(),
+                    count: at_start_bodies,
                 }],
                 bodies,
                 protocol: Protocol::Compress {
@@ -266,6 +354,7 @@ pub fn plan_scene(
                     target_force_n: c.target_force_n,
                     approach_max_steps,
                     hold_steps: s_hold,
+                    release: staged_release,
                 },
             })
         }
@@ -423,7 +512,14 @@ mod tests {
             seen += batch.count;
             run.sim.step().unwrap();
         }
-        assert_eq!(seen, spec.count, "{name}");
+        // A staged lattice's held layers enter when the script lets them.
+        let held: usize = match &plan.protocol {
+            Protocol::Compress {
+                release: Some(r), ..
+            } => r.layers.iter().map(|l| l.count).sum(),
+            _ => 0,
+        };
+        assert_eq!(seen + held, spec.count, "{name}");
     }
 
     /// A centre thrown along a diameter: straight until the rim (ρ/v), back at e·v, again at
@@ -452,6 +548,52 @@ mod tests {
         }
         let q = reflected_path([0.0, 0.0], [0.1, 0.0], 0.1, rho, e);
         assert!(close(q, [0.01, 0.0]), "{q:?}");
+    }
+
+    /// A lattice too tall to drop whole (an impact allowance of 0.001 dp: the drop height is
+    /// the lattice gap): the plan's first batch is what aggfab releases at t = 0 (its bodies
+    /// where aggfab puts them), and the held layers are the rest, in order, at their sites,
+    /// with their sites' lowest points.
+    #[test]
+    fn a_staged_lattice_plans_aggfabs_first_release_and_holds_back_the_rest() {
+        let (_, t) = templates()
+            .into_iter()
+            .find(|(k, _)| *k == ShapeKind::Star)
+            .unwrap();
+        let cfg = SceneConfig::parse(
+            "[scene]\nkind = \"compress\"\n[container]\ndiameter_mm = 60.0\n[compress]\nrelease_impact_overlap_dp = 0.001\n",
+            "test",
+            None,
+        )
+        .unwrap();
+        let spec = BodySpec::single(t, 30);
+        let plan = plan_scene(&cfg, &spec, 2, None).unwrap();
+        let Protocol::Compress {
+            release: Some(r), ..
+        } = &plan.protocol
+        else {
+            panic!("not staged: {:?}", plan.protocol)
+        };
+        compare(&cfg, &spec, &plan, "staged star");
+        let fill = lattice_fill(&cfg, &spec, 2, plan.container_radius_m).unwrap();
+        let mut next = plan.batches[0].count;
+        assert!(next > 0 && !r.layers.is_empty());
+        for l in &r.layers {
+            assert_eq!(l.first, next);
+            assert_eq!(
+                l.site_bottom_m,
+                fill.draws[l.first].position_m.z - fill.reach_m
+            );
+            for (i, b) in plan.bodies[l.first..l.first + l.count].iter().enumerate() {
+                assert_eq!(
+                    b.position_m,
+                    fill.draws[l.first + i].position_m,
+                    "held at its site"
+                );
+            }
+            next += l.count;
+        }
+        assert_eq!(next, 30);
     }
 
     #[test]

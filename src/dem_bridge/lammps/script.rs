@@ -58,6 +58,41 @@ struct Compress {
     approach_max_steps: u64,
     hold_steps: u64,
     wall_piston: String,
+    staged: Option<Staged>,
+}
+
+/// A staged release of the lattice (plan::StagedRelease), as the script's numbers.
+#[derive(Serialize)]
+struct Staged {
+    layers: Vec<Layer>,
+    layer_count: usize,
+    at_start: usize,
+    drop: String,
+    gap: String,
+    half_gap: String,
+    two_reach: String,
+    /// The free-band rule of a block release, as a factor of the halt condition ("1": none).
+    band: String,
+    check_steps: u64,
+    landed_dv: String,
+    gravity_e: String,
+    wait_max_steps: u64,
+    wait_max_checks: u64,
+    settle_factor: String,
+    lattice_top: String,
+    dt: String,
+    /// Headroom above a released layer's reach kept in the box, m.
+    box_margin: String,
+}
+
+#[derive(Serialize)]
+struct Layer {
+    /// 1-based over the whole lattice.
+    number: usize,
+    first: usize,
+    last: usize,
+    site_bottom: String,
+    file: String,
 }
 
 #[derive(Serialize)]
@@ -198,7 +233,52 @@ fn context(deck: &Deck) -> Context {
             target_force_n,
             approach_max_steps,
             hold_steps,
+            ref release,
         } => {
+            let staged = release.as_ref().map(|r| {
+                let at_start = plan.batches[0]
+                    .count
+                    .div_ceil(r.layers.first().map_or(1, |l| l.count.max(1)));
+                Staged {
+                    layers: r
+                        .layers
+                        .iter()
+                        .enumerate()
+                        .map(|(k, l)| Layer {
+                            number: at_start + k + 1,
+                            first: l.first + 1,
+                            last: l.first + l.count,
+                            site_bottom: format!("{:e}", l.site_bottom_m),
+                            file: batch_file(k + 1),
+                        })
+                        .collect(),
+                    layer_count: at_start + r.layers.len(),
+                    at_start,
+                    drop: format!("{:e}", r.drop_height_m),
+                    gap: format!("{:e}", r.gap_m),
+                    half_gap: format!("{:e}", 0.5 * r.gap_m),
+                    two_reach: format!("{:e}", 2.0 * r.reach_m),
+                    band: if r.block_release {
+                        format!(
+                            "(v_btnew+{:e}-(c_ztop+{:e})>={:e})",
+                            r.drop_height_m,
+                            0.5 * r.gap_m,
+                            0.5 * r.drop_height_m
+                        )
+                    } else {
+                        "1".into()
+                    },
+                    check_steps: r.check_steps,
+                    landed_dv: format!("{:e}", r.landed_dv_m_per_s),
+                    gravity_e: format!("{:e}", deck.scene.time.gravity_m_per_s2),
+                    wait_max_steps: r.wait_max_steps,
+                    wait_max_checks: r.wait_max_steps.div_ceil(r.check_steps.max(1)),
+                    settle_factor: format!("{:e}", r.settle_time_factor),
+                    lattice_top: format!("{:e}", r.lattice_top_m),
+                    dt: format!("{:e}", plan.dt_s),
+                    box_margin: format!("{:e}", deck.box_m[2][0].abs()),
+                }
+            });
             let compress = Compress {
                 settle_steps,
                 gap: format!("{piston_gap_m:e}"),
@@ -209,6 +289,7 @@ fn context(deck: &Deck) -> Context {
                 approach_max_steps,
                 hold_steps,
                 wall_piston: wall("region pist", "/region"),
+                staged,
             };
             (None, Some(compress))
         }
