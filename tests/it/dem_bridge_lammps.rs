@@ -435,7 +435,6 @@ fn a_pour_deck_that_stopped_with_atoms_missing_runs_under_mpi() {
         "{:?}",
         im.report
     );
-    let rc = im.packing.container.radius_m;
     // No collision between falling bodies lifts one above where it entered by more than its
     // horizontal speed can (0.5 m/s: v²/2g = 13 mm); 20 mm above the highest insertion
     // (plus the body's reach) is out of the pour's reach.
@@ -447,11 +446,19 @@ fn a_pour_deck_that_stopped_with_atoms_missing_runs_under_mpi() {
         .fold(0.0, f64::max)
         + deck.templates[0].bounding_radius_m
         + 0.02;
-    for (i, b) in im.packing.bodies.iter().enumerate() {
+    assert_bodies_inside(&im.packing, z_insert);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every capsule end of `packing` above the floor (a tenth of a radius of overlap allowed),
+/// below `z_max_m` and inside the cylinder.
+fn assert_bodies_inside(packing: &aggfab::dem::Packing, z_max_m: f64) {
+    let rc = packing.container.radius_m;
+    for (i, b) in packing.bodies.iter().enumerate() {
         for c in &b.capsules {
             for x in [c.a_m, c.b_m] {
                 assert!(x.z > -0.1 * c.radius_m, "body {i} below the floor: {x:?}");
-                assert!(x.z < z_insert, "body {i} thrown up: {x:?}");
+                assert!(x.z < z_max_m, "body {i} thrown up: {x:?}");
                 assert!(
                     (x.x * x.x + x.y * x.y).sqrt() < rc,
                     "body {i} outside the cylinder: {x:?}"
@@ -459,7 +466,6 @@ fn a_pour_deck_that_stopped_with_atoms_missing_runs_under_mpi() {
             }
         }
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The must-show of issue 5: the deck runs under `mpirun -np 2 lmp` and, read back, gives the
@@ -761,17 +767,16 @@ fn a_staged_compression_deck_releases_its_layers_under_mpi_as_aggfab_does() {
     let im = import(&dir).unwrap();
     assert_eq!(im.report.bodies, 12);
     assert!(im.report.settled, "{:?}", im.report);
-    let rc = im.packing.container.radius_m;
-    for (i, b) in im.packing.bodies.iter().enumerate() {
-        for c in &b.capsules {
-            for x in [c.a_m, c.b_m] {
-                assert!(x.z > -0.1 * c.radius_m, "body {i} below the floor: {x:?}");
-                assert!(
-                    (x.x * x.x + x.y * x.y).sqrt() < rc,
-                    "body {i} outside: {x:?}"
-                );
-            }
-        }
-    }
+    assert_bodies_inside(&im.packing, lattice_top_m(&deck));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The top of a staged deck's lattice, m: no body of a compression goes higher.
+fn lattice_top_m(deck: &lammps::Deck) -> f64 {
+    match &deck.plan.protocol {
+        lammps::plan::Protocol::Compress {
+            release: Some(r), ..
+        } => r.lattice_top_m,
+        p => panic!("not a staged compression: {p:?}"),
+    }
 }

@@ -85,6 +85,10 @@ pub enum Protocol {
 /// lowered)/g)` from the last release, `lowered` being how far the last layer was lowered.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StagedRelease {
+    /// Lattice layers in the first batch (released at t = 0; absent from the first staged
+    /// manifests, where it only numbered the script's layers).
+    #[serde(default)]
+    pub layers_at_start: usize,
     /// The layers after the first batch, in release order.
     pub layers: Vec<HeldLayer>,
     /// Largest fall of a layer's lowest point onto the bed's top, m.
@@ -282,6 +286,7 @@ pub fn plan_scene(
                 }
             }
             let staged_release = staged.then(|| StagedRelease {
+                layers_at_start: at_start,
                 layers: (at_start..n_layers)
                     .map(|k| HeldLayer {
                         first: k * layer_len,

@@ -71,7 +71,8 @@ struct Staged {
     gap: String,
     half_gap: String,
     two_reach: String,
-    /// The free-band rule of a block release, as a factor of the halt condition ("1": none).
+    /// The free-band rule of a block release, as a factor of the release condition `go`
+    /// ("1": none).
     band: String,
     check_steps: u64,
     landed_dv: String,
@@ -236,9 +237,7 @@ fn context(deck: &Deck) -> Context {
             ref release,
         } => {
             let staged = release.as_ref().map(|r| {
-                let at_start = plan.batches[0]
-                    .count
-                    .div_ceil(r.layers.first().map_or(1, |l| l.count.max(1)));
+                let at_start = r.layers_at_start;
                 Staged {
                     layers: r
                         .layers
