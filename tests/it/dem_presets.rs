@@ -157,3 +157,57 @@ fn only_fast_takes_the_half_step_velocity_in_its_dashpots() {
         assert!(e.contains("dashpot_velocity") || e.contains("full"), "{e}");
     }
 }
+
+/// The staged release's bed must be the bed (2026-12-25): the lattice's random speeds bring
+/// neighbours 1.5 dp apart together in flight within milliseconds, and the landing test (a
+/// speed no longer that of free fall, and below half of it) read such a pair as landed where
+/// it was. The study's star compression (`validate --shape star --ar 3 --dp 5 --scene compress
+/// --fidelity paper --count 11000`: a 13.4 m lattice, drop height 6.5 m, 5,334 stars at t = 0)
+/// then read a 6.4 m bed at t = 0.025 s and released layers 255–428 at once, from up to 13 m,
+/// and the rest at 0.052 s. Its bodies at t = 0 fall apart until ~0.8 s, when the top of them
+/// has fallen half the drop height (the block release): nothing may go in the first 0.06 s.
+#[test]
+fn the_study_star_lattice_holds_its_upper_half_while_neighbours_collide_in_flight() {
+    use aggfab::dem_bridge::sintered::AnisotropicScale;
+    use aggfab::dem_bridge::validate::{BodySource, ValidateRequest, prepare};
+    use aggfab::geometry::{self, ShapeRequest};
+    let shape = geometry::resolve(
+        ShapeKind::Star,
+        &ShapeRequest {
+            ar: Some(3.0),
+            dp_mm: Some(5.0),
+            ..Default::default()
+        },
+        None,
+        Resolution::Standard,
+    )
+    .unwrap();
+    let req = ValidateRequest {
+        count: Some(11000),
+        fidelity: Fidelity::Paper,
+        ..ValidateRequest::study(
+            BodySource::Shape {
+                shape,
+                scale: AnisotropicScale::identity(),
+            },
+            SceneKind::Compress,
+        )
+    };
+    let p = prepare(&req).unwrap();
+    let spec = BodySpec::single(p.template.clone(), p.count);
+    let (bodies, staged, t) = in_pool(Some(1), move |_| {
+        let mut run = SceneRun::new(&p.cfg, &spec, 1, Fidelity::Paper).unwrap();
+        let mut opts = RunOptions::default();
+        while run.sim.time_s() < 0.06 {
+            run.run(&mut opts, Some(2000)).unwrap();
+        }
+        (
+            run.sim.n_bodies(),
+            run.state.release.staged_layers(),
+            run.sim.time_s(),
+        )
+    })
+    .unwrap();
+    assert_eq!(bodies, 5334, "the lattice below the drop height, at t = 0");
+    assert_eq!(staged, 0, "{staged} layers released by t = {t:.3} s");
+}
