@@ -100,6 +100,68 @@ pub fn plan(cfg: &SceneConfig, spec: &BodySpec, fill: &LatticeFill) -> ReleasePl
     }
 }
 
+/// One check's releases: where each layer it lets go is put. The same rule serves aggfab's run
+/// and the LAMMPS deck's plan (its release at t = 0) and script.
+#[derive(Clone, Copy, Debug)]
+pub struct Round {
+    /// The bed's top at this check, m.
+    pub bed_top_m: f64,
+    /// Top of everything present, m (with the layers this check released, at their reach).
+    pub all_top_m: f64,
+    pub drop_height_m: f64,
+    pub gap_m: f64,
+    pub reach_m: f64,
+    /// A block release (a drop height of two lattice spacings or more).
+    pub block: bool,
+    /// How far this check lowered its first layer (a block keeps its spacing), m.
+    lower_m: Option<f64>,
+}
+
+impl Round {
+    pub fn new(plan: &ReleasePlan, fill: &LatticeFill, bed_top_m: f64, all_top_m: f64) -> Round {
+        Round {
+            bed_top_m,
+            all_top_m,
+            drop_height_m: plan.drop_height_m,
+            gap_m: fill.gap_m,
+            reach_m: fill.reach_m,
+            block: plan.drop_height_m >= 2.0 * fill.spacing_m,
+            lower_m: None,
+        }
+    }
+
+    /// How far the next layer, whose sites reach down to `site_bottom_m`, goes lowered, or
+    /// None: it waits for a later check. A layer goes once it clears everything present by
+    /// half the gap and its lowest point is at most the drop height above the bed's top. One
+    /// at a time, a layer is lowered to that height. A block's first layer is lowered to just
+    /// clear everything present (at t = 0, when nothing is, it stays at its site), and the
+    /// layers after it keep their lattice spacing, as many as fit under the drop height:
+    /// lowered each to the drop
+    /// height, the second would sit on the first and only one layer would go per check that
+    /// the free-band rule lets through (the 11,000-star study lattice: 9 layers at 0.81 s,
+    /// none more by 1.36 s; 2026-12-25).
+    pub fn place(&mut self, site_bottom_m: f64) -> Option<f64> {
+        let limit = self.bed_top_m + self.drop_height_m;
+        let clear = self.all_top_m + 0.5 * self.gap_m;
+        let bottom = match (self.block, self.lower_m) {
+            (true, Some(l)) => site_bottom_m - l,
+            // Nothing present (t = 0): SPEC's lattice, at its sites.
+            (true, None) if self.all_top_m == f64::NEG_INFINITY => site_bottom_m,
+            (true, None) => clear.min(site_bottom_m),
+            (false, _) => site_bottom_m.min(limit),
+        };
+        if clear > bottom || bottom > limit {
+            return None;
+        }
+        let lower = site_bottom_m - bottom;
+        if self.block && self.lower_m.is_none() {
+            self.lower_m = Some(lower);
+        }
+        self.all_top_m = self.all_top_m.max(bottom + 2.0 * self.reach_m);
+        Some(lower)
+    }
+}
+
 /// True when `fill` is not released whole at t = 0 (its top layer sits higher than the drop
 /// height above the floor).
 pub fn is_staged(plan: &ReleasePlan, fill: &LatticeFill) -> bool {
@@ -168,16 +230,14 @@ impl SceneRun {
         if plan.drop_height_m >= 2.0 * fill.spacing_m && free < 0.5 * plan.drop_height_m {
             return Ok(false);
         }
+        let mut round = Round::new(&plan, fill, bed_top, all_top);
         while self.state.release.layers() < n_layers {
             let k = self.state.release.layers();
             let draws =
                 &fill.draws[k * fill.layer_len..((k + 1) * fill.layer_len).min(fill.draws.len())];
-            let site_bottom = draws[0].position_m.z - fill.reach_m;
-            let bottom = site_bottom.min(bed_top + plan.drop_height_m);
-            if all_top + 0.5 * fill.gap_m > bottom {
+            let Some(lower) = round.place(draws[0].position_m.z - fill.reach_m) else {
                 break;
-            }
-            let lower = site_bottom - bottom;
+            };
             for d in draws {
                 self.sim.add_body(
                     d.template,
@@ -191,7 +251,6 @@ impl SceneRun {
             self.state.inserted += draws.len();
             self.state.release.release_s.push(t);
             self.state.release.last_lowered_m = lower;
-            all_top = all_top.max(bottom + 2.0 * fill.reach_m);
         }
         let done = self.state.release.layers() >= n_layers;
         let staged = self.state.release.staged_layers();
@@ -207,5 +266,56 @@ impl SceneRun {
             ));
         }
         Ok(done)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Round;
+
+    /// The numbers of the 11,000-star study lattice (drop 6.47 m, spacing 22.5 mm, gap 7.5 mm,
+    /// reach 7.5 mm), its bed 0.1 m high and everything present below 3.1 m: the free band
+    /// from 3.1 m to 6.57 m holds (6.57 − 3.1)/0.0225 ≈ 154 layers. A block fills it, each
+    /// layer lowered as much as the first and none above the drop height; one layer at a
+    /// time, the first goes to the drop height and the next cannot follow in the same check.
+    #[test]
+    fn a_block_fills_the_free_band_and_a_single_release_takes_one_layer() {
+        let (drop, spacing, gap, reach) = (6.47, 0.0225, 0.0075, 0.0075);
+        let round = |block| Round {
+            bed_top_m: 0.1,
+            all_top_m: 3.1,
+            drop_height_m: drop,
+            gap_m: gap,
+            reach_m: reach,
+            block,
+            lower_m: None,
+        };
+        let sites: Vec<f64> = (0..300).map(|k| 6.6 + spacing * k as f64).collect();
+        let mut r = round(true);
+        let lowered: Vec<f64> = sites.iter().map_while(|&s| r.place(s)).collect();
+        assert!((150..=156).contains(&lowered.len()), "{}", lowered.len());
+        let first = lowered[0];
+        // The first clears what is present by half the gap: 6.6 − (3.1 + 0.00375).
+        assert!((first - (6.6 - 3.10375)).abs() < 1e-12, "{first}");
+        assert!(lowered.iter().all(|&l| (l - first).abs() < 1e-12));
+        let top_bottom = sites[lowered.len() - 1] - first;
+        assert!(top_bottom <= 0.1 + drop, "{top_bottom}");
+        // A layer within the drop height is lowered to clear what is present too (were it left
+        // at its site, the band below it would stay empty and the next could not go), and
+        // at t = 0, with nothing present, the lattice stays at its sites.
+        let mut r = round(true);
+        let l = r.place(6.5).unwrap();
+        assert!((l - (6.5 - 3.10375)).abs() < 1e-12, "{l}");
+        let mut r = Round {
+            all_top_m: f64::NEG_INFINITY,
+            bed_top_m: 0.0,
+            ..round(true)
+        };
+        assert_eq!(r.place(0.004), Some(0.0));
+        assert_eq!(r.place(0.004 + spacing), Some(0.0));
+        // One at a time: lowered to the drop height above the bed, and no second.
+        let mut r = round(false);
+        assert_eq!(r.place(6.6).map(|l| (l * 1e9).round()), Some(30.0 * 1e6));
+        assert_eq!(r.place(6.6 + spacing), None);
     }
 }

@@ -272,16 +272,13 @@ pub fn plan_scene(
             let mut lowered_m = vec![0.0; n_layers];
             let mut at_start = n_layers;
             if staged {
-                let mut all_top = f64::NEG_INFINITY;
+                let mut round = scene::release::Round::new(&release, &fill, 0.0, f64::NEG_INFINITY);
                 at_start = 0;
                 while at_start < n_layers {
-                    let site = site_bottom_m(at_start);
-                    let bottom = site.min(release.drop_height_m);
-                    if all_top + 0.5 * fill.gap_m > bottom {
+                    let Some(lower) = round.place(site_bottom_m(at_start)) else {
                         break;
-                    }
-                    lowered_m[at_start] = site - bottom;
-                    all_top = all_top.max(bottom + 2.0 * fill.reach_m);
+                    };
+                    lowered_m[at_start] = lower;
                     at_start += 1;
                 }
             }

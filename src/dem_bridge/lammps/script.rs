@@ -71,6 +71,9 @@ struct Staged {
     gap: String,
     half_gap: String,
     two_reach: String,
+    /// A block release: a check's first layer above the drop height is lowered to clear what
+    /// is present, the next keep their spacing (dem::scene::release::Round).
+    block: bool,
     /// The free-band rule of a block release, as a factor of the release condition `go`
     /// ("1": none).
     band: String,
@@ -257,6 +260,7 @@ fn context(deck: &Deck) -> Context {
                     gap: format!("{:e}", r.gap_m),
                     half_gap: format!("{:e}", 0.5 * r.gap_m),
                     two_reach: format!("{:e}", 2.0 * r.reach_m),
+                    block: r.block_release,
                     band: if r.block_release {
                         format!(
                             "(v_btnew+{:e}-(c_ztop+{:e})>={:e})",
