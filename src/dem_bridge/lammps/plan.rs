@@ -266,9 +266,9 @@ pub fn plan_scene(
             let layer_len = fill.layer_len.max(1);
             let n_layers = fill.draws.len().div_ceil(layer_len);
             let site_bottom_m = |k: usize| fill.draws[k * layer_len].position_m.z - fill.reach_m;
-            // aggfab's check at t = 0 (dem::scene::release): nothing has landed (the bed's top is
-            // the floor), nothing is present, so layers go in order while each, lowered to at
-            // most the drop height, clears the last by half the gap. Unstaged, that is all.
+            // aggfab's check at t = 0, by its own rule (dem::scene::release::Round): nothing has
+            // landed (the bed's top is the floor) and nothing is present. Unstaged, every layer
+            // goes then.
             let mut lowered_m = vec![0.0; n_layers];
             let mut at_start = n_layers;
             if staged {
