@@ -100,6 +100,12 @@ pub fn plan(cfg: &SceneConfig, spec: &BodySpec, fill: &LatticeFill) -> ReleasePl
     }
 }
 
+/// True when `fill`'s layers go as blocks: a drop height of two lattice spacings or more (a
+/// check then waits until half the band below the drop height is free, see [`Round`]).
+pub fn is_block(plan: &ReleasePlan, fill: &LatticeFill) -> bool {
+    plan.drop_height_m >= 2.0 * fill.spacing_m
+}
+
 /// One check's releases: where each layer it lets go is put. The same rule serves aggfab's run
 /// and the LAMMPS deck's plan (its release at t = 0) and script.
 #[derive(Clone, Copy, Debug)]
@@ -125,7 +131,7 @@ impl Round {
             drop_height_m: plan.drop_height_m,
             gap_m: fill.gap_m,
             reach_m: fill.reach_m,
-            block: plan.drop_height_m >= 2.0 * fill.spacing_m,
+            block: is_block(plan, fill),
             lower_m: None,
         }
     }
@@ -135,11 +141,10 @@ impl Round {
     /// half the gap and its lowest point is at most the drop height above the bed's top. One
     /// at a time, a layer is lowered to that height. A block's first layer is lowered to just
     /// clear everything present (at t = 0, when nothing is, it stays at its site), and the
-    /// layers after it keep their lattice spacing, as many as fit under the drop height:
-    /// lowered each to the drop
-    /// height, the second would sit on the first and only one layer would go per check that
-    /// the free-band rule lets through (the 11,000-star study lattice: 9 layers at 0.81 s,
-    /// none more by 1.36 s; 2026-12-25).
+    /// layers after it keep their lattice spacing, as many as fit under the drop height.
+    /// Lowered each to the drop height, the second would sit on the first, and only one layer
+    /// would go per check that the free-band rule lets through (the 11,000-star study
+    /// lattice: 9 layers at 0.81 s, none more by 1.36 s; 2026-12-25).
     pub fn place(&mut self, site_bottom_m: f64) -> Option<f64> {
         let limit = self.bed_top_m + self.drop_height_m;
         let clear = self.all_top_m + 0.5 * self.gap_m;
@@ -227,7 +232,7 @@ impl SceneRun {
         // fall one spacing before the next fits, while a block of B layers falls its own height
         // in sqrt(B) times one layer's time (kinematics; not measured end to end).
         let free = bed_top + plan.drop_height_m - (all_top + 0.5 * fill.gap_m);
-        if plan.drop_height_m >= 2.0 * fill.spacing_m && free < 0.5 * plan.drop_height_m {
+        if is_block(&plan, fill) && free < 0.5 * plan.drop_height_m {
             return Ok(false);
         }
         let mut round = Round::new(&plan, fill, bed_top, all_top);

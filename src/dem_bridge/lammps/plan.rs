@@ -294,7 +294,7 @@ pub fn plan_scene(
                 drop_height_m: release.drop_height_m,
                 gap_m: fill.gap_m,
                 reach_m: fill.reach_m,
-                block_release: release.drop_height_m >= 2.0 * fill.spacing_m,
+                block_release: scene::release::is_block(&release, &fill),
                 check_steps: scene::release::RELEASE_CHECK_STEPS,
                 landed_dv_m_per_s: scene::release::LANDED_DV_M_PER_S,
                 settle_time_factor: c.settle_time_factor,
